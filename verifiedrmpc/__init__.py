@@ -4,7 +4,7 @@ Python API (DESIGN §5): :func:`load_plant`, :func:`linearize`, :func:`enclose`,
 layer in :mod:`verifiedrmpc.sets`.
 """
 
-from .errors import (DimensionError, IntervalError, LinearizationError, NonTerminationError,
+from .errors import (DimensionError, DomainError, IntervalError, LinearizationError, NonTerminationError,
                      PlantError, SetError, SolverError, SpectralRadiusError, VerifiedRMPCError)
 from .intervals import IntervalFunction, bound_range, enclose, interval_function
 from .plant import Plant, embedded_plants, load_plant
@@ -15,6 +15,6 @@ __version__ = "0.1.0"
 __all__ = [
     "load_plant", "linearize", "enclose", "embedded_plants", "interval_function", "bound_range",
     "IntervalFunction", "Linearization", "Plant",
-    "VerifiedRMPCError", "PlantError", "LinearizationError", "IntervalError", "DimensionError",
+    "VerifiedRMPCError", "PlantError", "LinearizationError", "IntervalError", "DomainError", "DimensionError",
     "SetError", "SpectralRadiusError", "NonTerminationError", "SolverError",
 ]

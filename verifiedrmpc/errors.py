@@ -9,6 +9,7 @@ __all__ = [
     "PlantError",
     "LinearizationError",
     "IntervalError",
+    "DomainError",
     "DimensionError",
     "SetError",
     "SpectralRadiusError",
@@ -41,6 +42,22 @@ class LinearizationError(VerifiedRMPCError, ValueError):
 
 class IntervalError(VerifiedRMPCError, ValueError):
     """An expression cannot be compiled into an interval evaluator."""
+
+
+class DomainError(IntervalError):
+    """An intermediate of an expression may leave its real domain on the given box.
+
+    IEEE 1788 set semantics would silently drop the part of the box where, e.g., ``sqrt`` gets
+    a negative argument; a certificate may rest only on enclosures that are defined on the whole
+    box, so the evaluators raise this instead.  ``expression`` is the offending sub-expression
+    (text), ``box`` the ``(lower, upper)`` corners where it happened (lists of floats, or
+    ``None`` when not known).
+    """
+
+    def __init__(self, message, expression=None, box=None):
+        self.expression = expression
+        self.box = box
+        super().__init__(message)
 
 
 class DimensionError(VerifiedRMPCError, ValueError):

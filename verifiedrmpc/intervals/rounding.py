@@ -13,11 +13,21 @@ import mpmath
 import numpy as np
 from mpmath import libmp
 
-__all__ = ["down", "up", "fraction_enclosure", "mpf_down", "mpf_up", "PI_LO", "PI_HI", "HALF_PI_HI"]
+__all__ = ["down", "up", "down_array", "up_array", "fraction_enclosure", "mpf_down", "mpf_up", "PI_LO", "PI_HI", "HALF_PI_HI"]
 
 _INF = math.inf
 down = lambda x: math.nextafter(x, -_INF)  # noqa: E731 - the hot path wants a plain callable
 up = lambda x: math.nextafter(x, _INF)  # noqa: E731
+
+
+def down_array(x):
+    """One step toward -inf, elementwise (NumPy arrays or scalars)."""
+    return np.nextafter(x, -_INF)
+
+
+def up_array(x):
+    """One step toward +inf, elementwise (NumPy arrays or scalars)."""
+    return np.nextafter(x, _INF)
 
 
 def fraction_enclosure(value):

@@ -1,0 +1,1 @@
+"""Reach layer: validated integration, reach sets (eq. 12), the W audit, error and inner input sets."""
