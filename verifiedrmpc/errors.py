@@ -15,6 +15,7 @@ __all__ = [
     "SpectralRadiusError",
     "NonTerminationError",
     "SolverError",
+    "ReachError",
 ]
 
 
@@ -78,3 +79,8 @@ class NonTerminationError(VerifiedRMPCError, RuntimeError):
 
 class SolverError(VerifiedRMPCError, RuntimeError):
     """A numerical solver failed in a way that leaves no usable result."""
+
+
+class ReachError(VerifiedRMPCError, RuntimeError):
+    """A validated integration or reach-set enclosure could not be established (e.g. no
+    a-priori enclosure within the smallest sub-step); the message names the box and the step."""

@@ -1,0 +1,31 @@
+"""Tolerance policy of the reach layer: every numerical threshold, named, in one place.
+
+These numbers steer *constructions* (how much to inflate a trial enclosure, when to give up
+and sub-step).  None of them decides soundness: every enclosure is validated by an interval
+inclusion test, and a failed test leads to a smaller step or an error, never to a float answer.
+Each is relative to the scale of the data it acts on.
+"""
+
+#: Default order of the Taylor expansion in time of the validated step (remainder of order + 1).
+TAYLOR_ORDER = 4
+#: Tape length above which a Taylor coefficient is not used (the order is lowered instead).
+MAX_COEFFICIENT_OPS = 2000
+#: Epsilon-inflation of a trial a-priori enclosure: relative to its width ...
+INFLATION_REL = 0.1
+#: ... plus this fraction of the magnitude of its bounds (and the smallest subnormal), so that a
+#: zero-width coordinate can be inflated at any scale.
+INFLATION_ABS_REL = 2.0 ** -40
+#: Picard iterations tried before the step is halved.
+PICARD_ITERATIONS = 12
+#: Extra contracting iterations once an a-priori enclosure is validated.
+PICARD_TIGHTEN = 2
+#: At most this many sub-steps per sampling period before :class:`ReachError`.
+MAX_SUBSTEPS = 64
+#: Pieces of the sampling period for tubes (intersample excursion, z-space form, W audit).
+TIME_PIECES = 4
+#: Krawczyk iterations in the z-space refinement and in inverse enclosures.
+KRAWCZYK_ITERATIONS = 3
+#: ``r_bar`` (bound on the float error of z_hat = T(x_hat)): this fraction of 1 + |T| on the region.
+R_BAR_REL = 2.0 ** -36
+#: Bound on the float error of the applied input, relative to 1 + max |U|, carried by W_sound.
+U_ROUNDING_REL = 2.0 ** -36
