@@ -22,8 +22,9 @@ measurable disturbance ``d(t) in D``):
    z-box refines the x-box by a Krawczyk contraction (every ``x`` in the box with ``T(x)`` in the
    z-box lies in the Krawczyk image), so no inverse of ``T`` is needed.
 
-If no a-priori enclosure is found, the step is halved (up to ``MAX_SUBSTEPS`` pieces), then a
-:class:`~verifiedrmpc.errors.ReachError` names the box and the period.  Nothing here returns
+If no a-priori enclosure is found, or the remainder makes up more than ``REMAINDER_SHARE`` of
+the end box, the step is halved (up to ``MAX_SUBSTEPS`` pieces); without an a-priori enclosure
+even then, a :class:`~verifiedrmpc.errors.ReachError` names the box and the period.  Nothing here returns
 a float simulation.
 """
 
@@ -41,7 +42,7 @@ from ..sets import rigor
 from .boxes import (as_box, box_add, box_contains, box_hull, box_inflate, box_intersect, box_mid,
                     box_scale_time)
 from .tolerances import (INFLATION_ABS_REL, INFLATION_REL, KRAWCZYK_ITERATIONS, MAX_SUBSTEPS,
-                         PICARD_ITERATIONS, PICARD_TIGHTEN, TIME_PIECES)
+                         PICARD_ITERATIONS, PICARD_TIGHTEN, REMAINDER_SHARE, TIME_PIECES)
 
 __all__ = ["ReachStep", "reach_step", "apriori_enclosure", "krawczyk_contract", "krawczyk_image", "step_lists",
            "tube_piece", "z_space_endpoint"]
@@ -157,7 +158,9 @@ def _endpoint(model, Slo, Shi, Ulo, Uhi, h, Blo, Bhi):
     if out is None:
         raise ReachError(f"validated step: the Taylor endpoint and the a-priori enclosure are disjoint "
                          f"(box {Slo}..{Shi}, step {h}); the plant's expressions may not be smooth")
-    return out
+    # how much of the end box the remainder makes up (a sub-step is taken when it dominates)
+    share = max(((b - a) / max(d - c, _TINY) for a, b, c, d in zip(rlo, rhi, *out)), default=0.0)
+    return out[0], out[1], share
 
 
 def _kernels(model, h, pieces, with_inputs=True):
@@ -335,7 +338,10 @@ def step_lists(model, Slo, Shi, Ulo=None, Uhi=None, h=None, z_form=True, want_tu
             Blo, Bhi = B
             piece = _tube_of_step(model, lo, hi, Ulo, Uhi, hs, Blo, Bhi) if want_tube else (Blo, Bhi)
             tube = piece if tube is None else box_hull(*tube, *piece)
-            nlo, nhi = _endpoint(model, lo, hi, Ulo, Uhi, hs, Blo, Bhi)
+            nlo, nhi, share = _endpoint(model, lo, hi, Ulo, Uhi, hs, Blo, Bhi)
+            if share > REMAINDER_SHARE and substeps < MAX_SUBSTEPS:
+                ok = False                 # the remainder dominates: a shorter step is tighter
+                break
             if z_form:
                 z = z_space_endpoint(model, lo, hi, Ulo, Uhi, hs, Blo, Bhi)
                 refined = krawczyk_contract(model, nlo, nhi, *z)

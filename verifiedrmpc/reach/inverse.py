@@ -77,7 +77,7 @@ def inverse_piece(model, Zlo, Zhi, search, x0):
     zr = 0.5 * (np.array(Zhi) - np.array(Zlo))
     r = np.abs(C) @ zr
     r = 1.25 * r + 1e-12 * (1.0 + np.abs(xt))
-    for _ in range(8):
+    for _ in range(10):
         Xlo, Xhi = (xt - r).tolist(), (xt + r).tolist()
         K = krawczyk_image(model, Xlo, Xhi, Zlo, Zhi, center=xt.tolist())
         if K is None:
@@ -87,7 +87,11 @@ def inverse_piece(model, Zlo, Zhi, search, x0):
             if not box_contains(search[0], search[1], Xlo, Xhi):
                 return "outside"
             return Klo, Khi
-        r = 1.25 * np.maximum(r, np.maximum(np.abs(np.array(Klo) - xt), np.abs(np.array(Khi) - xt)))
+        # epsilon-inflation of Krawczyk's image (S. M. Rump, "Verification methods for dense and
+        # sparse systems of equations", 1994): inflating every coordinate alike would widen the
+        # coordinates that were already right and spoil the contraction
+        spread = np.maximum(np.abs(np.array(Klo) - xt), np.abs(np.array(Khi) - xt))
+        r = 1.1 * spread + 1e-12 * (1.0 + np.abs(xt))
     return None
 
 

@@ -19,6 +19,8 @@ INFLATION_ABS_REL = 2.0 ** -40
 PICARD_ITERATIONS = 12
 #: Extra contracting iterations once an a-priori enclosure is validated.
 PICARD_TIGHTEN = 2
+#: A step is halved when its Taylor remainder is wider than this share of the end box.
+REMAINDER_SHARE = 0.01
 #: At most this many sub-steps per sampling period before :class:`ReachError`.
 MAX_SUBSTEPS = 64
 #: Pieces of the sampling period for tubes (intersample excursion, z-space form, W audit).
