@@ -1,0 +1,109 @@
+"""Rigorous check of a float plan against the tightened constraints (the step before a plan is
+used: paper Algorithm 1 with the float QP solution never trusted).
+
+A plan is ``v = (v_0, …, v_N)`` (floats).  Its nominal states ``z̄_{j+1} = A z̄_j + B v_j`` from
+``z̄_0 = ẑ`` are enclosed with the *exact* ``A``, ``B`` (as float intervals) and outward-rounded
+interval arithmetic, and every row is checked with the upper end of its enclosure:
+
+* state rows ``F_Z z̄_j <= g_j`` (``j = 0 … N``),
+* input rows ``v_j ∈ [v_lo_j, v_hi_j]`` (``j = 0 … N−1``),
+* the terminal rows ``A_P (z̄_{N+1}, v_N) <= b_P``.
+
+The check passes only when every upper bound is at most its right-hand side; it then proves
+that the exact plan satisfies the exact constraints.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..sets import rigor
+
+__all__ = ["PlanCheck", "nominal_enclosure", "check_plan", "interval_matvec_upper"]
+
+
+@dataclass(frozen=True)
+class PlanCheck:
+    """``ok``, the worst slack lower bound over all rows (``min_slack``, ≥ 0 when ok), and
+    where it is (``worst``: ``("state", j, r)``, ``("input", j, r)`` or ``("terminal", r)``)."""
+
+    ok: bool
+    min_slack: float
+    worst: tuple
+
+
+def _imatvec(Mlo, Mhi, xlo, xhi):
+    """Enclosure of ``M x`` for an interval matrix and an interval vector (mid-radius form)."""
+    Mm = Mlo + 0.5 * (Mhi - Mlo)
+    Mr = rigor.up(np.maximum(Mhi - Mm, Mm - Mlo))
+    xm = xlo + 0.5 * (xhi - xlo)
+    xr = rigor.up(np.maximum(xhi - xm, xm - xlo))
+    lo, hi = rigor.matvec_enclosure(Mm, xm)
+    spread = rigor.matvec_enclosure(np.abs(Mm), xr)[1]
+    spread = rigor.up(spread + rigor.matvec_enclosure(Mr, rigor.up(np.abs(xm) + xr))[1])
+    return rigor.dn(lo - spread), rigor.up(hi + spread)
+
+
+def interval_matvec_upper(F, xlo, xhi):
+    """Upper bounds of ``F x`` over the box ``[xlo, xhi]`` for a float matrix F (outward)."""
+    return _imatvec(F, F, np.asarray(xlo, dtype=float), np.asarray(xhi, dtype=float))[1]
+
+
+def nominal_enclosure(A_lo, A_hi, B_lo, B_hi, z_lo, z_hi, v):
+    """Enclosures ``(lo, hi)`` of ``z̄_0 … z̄_{N+1}`` (arrays (N+2, n)) for the plan ``v`` (N+1, m)
+    from ``z̄_0 ∈ [z_lo, z_hi]``."""
+    v = np.asarray(v, dtype=float)
+    steps = v.shape[0]
+    n = A_lo.shape[0]
+    lo = np.empty((steps + 1, n))
+    hi = np.empty((steps + 1, n))
+    lo[0], hi[0] = z_lo, z_hi
+    for j in range(steps):
+        alo, ahi = _imatvec(A_lo, A_hi, lo[j], hi[j])
+        blo, bhi = _imatvec(B_lo, B_hi, v[j], v[j])
+        lo[j + 1] = rigor.dn(alo + blo)
+        hi[j + 1] = rigor.up(ahi + bhi)
+    return lo, hi
+
+
+def check_plan(data, z_lo, z_hi, v, g_state, v_lo, v_hi, A_P, b_P):
+    """Rigorous feasibility of the float plan ``v`` (see the module docstring).
+
+    Parameters
+    ----------
+    data : TighteningData
+        For the exact ``A`` enclosure (``A_lo``, ``A_hi``); ``B`` is taken from ``B_lo/B_hi``
+        attributes passed through ``data`` as well.
+    z_lo, z_hi : arrays (n,)
+        Enclosure of ``ẑ`` (its float error included).
+    v : array (N+1, m)
+    g_state : array (N+1, rZ)
+        Right-hand sides of the state rows ``[I; −I] z̄_j <= g_j``.
+    v_lo, v_hi : arrays (N, m)
+        The input boxes ``V_{k+j|k}``.
+    A_P, b_P : terminal rows on ``(z̄_{N+1}, v_N)``.
+    """
+    v = np.asarray(v, dtype=float)
+    N = v.shape[0] - 1
+    lo, hi = nominal_enclosure(data.A_lo, data.A_hi, data.B_lo, data.B_hi, z_lo, z_hi, v)
+    worst, where = np.inf, None
+    # state rows [I; -I] z <= g: upper bounds hi and -lo
+    ub = np.hstack([hi[:N + 1], -lo[:N + 1]])
+    slack = rigor.dn(g_state - ub)
+    idx = np.unravel_index(np.argmin(slack), slack.shape)
+    worst, where = float(slack[idx]), ("state", int(idx[0]), int(idx[1]))
+    # input rows
+    if N > 0:
+        s_in = np.minimum(rigor.dn(v_hi - v[:N]), rigor.dn(v[:N] - v_lo))
+        k = np.unravel_index(np.argmin(s_in), s_in.shape)
+        if s_in[k] < worst:
+            worst, where = float(s_in[k]), ("input", int(k[0]), int(k[1]))
+    # terminal rows
+    p_lo = np.concatenate([lo[N + 1], v[N]])
+    p_hi = np.concatenate([hi[N + 1], v[N]])
+    s_t = rigor.dn(b_P - interval_matvec_upper(A_P, p_lo, p_hi))
+    r = int(np.argmin(s_t))
+    if s_t[r] < worst:
+        worst, where = float(s_t[r]), ("terminal", r)
+    ok = bool(np.all(slack >= 0) and (N == 0 or np.all(s_in >= 0)) and np.all(s_t >= 0))
+    return PlanCheck(ok=ok, min_slack=worst, worst=where)

@@ -1,0 +1,180 @@
+"""The regions of the design: ``Z`` with ``T⁻¹(Z) ⊆ X``, ``Ω = T⁻¹(Z)``, ``X0`` with
+``T(X0) ⊆ Z``, verified with outward-rounded enclosures (paper §IV, with its appendix's
+numerical mapping replaced by interval methods).
+
+* ``T⁻¹(Z) ⊆ X``: the hull of the preimage of the box Z within a box ``B`` on which T is
+  injective is enclosed (closed-form ``T⁻¹`` where its branch is verified on B, else Krawczyk
+  branch and bound, :func:`verifiedrmpc.reach.inverse_box`) and compared with X.  A refusal
+  names the coordinate and a witness: a point ``z ∈ Z`` whose verified preimage leaves X.
+* ``T(X0) ⊆ Z``: the interval enclosure of T over X0 (natural ∩ mean-value, bisected) inside Z.
+
+Every set here is a box; a plant's H-polytope X is handled through its verified containment
+test (:meth:`~verifiedrmpc.sets.HPolytope.contains_verified`).
+"""
+
+import itertools
+
+import numpy as np
+
+from ..errors import ReachError
+from ..intervals import bound_range
+from ..intervals.rounding import fraction_enclosure
+from ..reach.boxes import box_add
+from ..reach.integrate import _disturbance_radius, _remainder, apriori_enclosure, krawczyk_image
+from ..reach.inverse import _newton, inverse_box
+from ..reach.model import constant_enclosure
+from ..sets import Box, HPolytope
+
+__all__ = ["set_contains_box", "preimage_hull", "verify_z", "verify_x0", "displacement_bound",
+           "image_hull"]
+
+
+def _inner_box(spec):
+    lo = [constant_enclosure(v)[1] for v in spec.lower]
+    hi = [constant_enclosure(v)[0] for v in spec.upper]
+    return lo, hi
+
+
+def set_contains_box(spec, lo, hi):
+    """Rigorous ``box ⊆ S`` for a plant-file set (box or H-polytope): ``(status, worst)`` with
+    status ``pass | fail | inconclusive`` and ``worst = (coordinate or row, amount)`` of the
+    largest violation (``None`` on pass)."""
+    if hasattr(spec, "lower"):
+        ilo, ihi = _inner_box(spec)
+        olo = [constant_enclosure(v)[0] for v in spec.lower]
+        ohi = [constant_enclosure(v)[1] for v in spec.upper]
+        worst = None
+        status = "pass"
+        for i in range(len(lo)):
+            for amount, outer_violation in ((ilo[i] - lo[i], olo[i] - lo[i]), (hi[i] - ihi[i], hi[i] - ohi[i])):
+                if amount > 0:
+                    if worst is None or amount > worst[1]:
+                        worst = (i, float(amount))
+                    if outer_violation > 0:
+                        status = "fail"
+                    elif status == "pass":
+                        status = "inconclusive"
+        return status, worst
+    A = np.array([[float(a) for a in row] for row in spec.A])
+    b = np.array([constant_enclosure(v)[0] for v in spec.b])        # rounded inward
+    status, detail = HPolytope(A, b).contains_verified(Box(lo, hi))
+    return status, None if status == "pass" else (detail.get("row"), detail.get("margin_lower_bound"))
+
+
+def preimage_hull(model, Z, search, tol=1e-7):
+    """Box enclosing ``{x ∈ search : T(x) ∈ Z}`` (T injective on ``search``), or ``None`` with the
+    reason: ``(Box or None, detail)``."""
+    out = inverse_box(model, Z, search, tol=tol)
+    if out.box is None:
+        return None, out.detail or "the preimage could not be enclosed"
+    return out.box, ""
+
+
+def _verified_preimage_point(model, z, search):
+    """A tiny verified box holding the preimage of the point z (Krawczyk), or None."""
+    x = _newton(model, np.array(z, dtype=float), [0.5 * (a + b) for a, b in zip(*search)])
+    if x is None:
+        return None
+    r = 1e-9 * (1.0 + np.abs(x))
+    for _ in range(6):
+        X = (list(x - r), list(x + r))
+        K = krawczyk_image(model, *X, list(z), list(z), center=list(x))
+        if K is None:
+            return None
+        if all(a < b for a, b in zip(X[0], K[0])) and all(a > b for a, b in zip(X[1], K[1])):
+            return K
+        r = 10 * r
+    return None
+
+
+def _witness_outside(model, Z, search, spec, coordinate):
+    """A corner z of Z whose verified preimage leaves X in ``coordinate``, or None."""
+    lo, hi = Z
+    best = None
+    for corner in itertools.product(*zip(lo, hi)):
+        K = _verified_preimage_point(model, corner, search)
+        if K is None:
+            continue
+        status, worst = set_contains_box(spec, K[0], K[1])
+        if status == "fail" and worst is not None and (best is None or worst[1] > best[2]):
+            best = (list(corner), K, worst[1])
+    if best is None:
+        return None
+    z, K, amount = best
+    return {"z": [float(v) for v in z], "x_lower": [float(v) for v in K[0]], "x_upper": [float(v) for v in K[1]],
+            "violation": float(amount)}
+
+
+def verify_z(model, Z, search, X_spec):
+    """Rigorous ``T⁻¹(Z) ⊆ X`` (within ``search``): ``{status, detail, witness, omega}``."""
+    omega, why = preimage_hull(model, Z, search)
+    if omega is None:
+        return {"status": "inconclusive", "detail": f"T^-1(Z) not enclosed: {why}", "witness": None, "omega": None}
+    status, worst = set_contains_box(X_spec, list(omega.lower), list(omega.upper))
+    if status == "pass":
+        return {"status": "pass", "detail": "T^-1(Z) lies in X", "witness": None, "omega": omega}
+    coordinate = worst[0] if worst is not None else 0
+    witness = _witness_outside(model, Z, search, X_spec, coordinate) if hasattr(X_spec, "lower") else None
+    if witness is not None:
+        return {"status": "fail", "omega": omega, "witness": witness,
+                "detail": f"T^-1(Z) leaves X in x{coordinate + 1} by {worst[1]:.3g}: the preimage of the "
+                          f"point z = {[round(v, 6) for v in witness['z']]} of Z lies outside X"}
+    return {"status": "inconclusive", "omega": omega, "witness": None,
+            "detail": f"the enclosure of T^-1(Z) exceeds X in coordinate {coordinate + 1} by "
+                      f"{worst[1] if worst else float('nan'):.3g}, but no point of Z was found whose preimage does"}
+
+
+def image_hull(model, lo, hi, budget=256):
+    """Rigorous box ⊇ ``T(box)`` (natural ∩ mean-value, bisected to ``budget`` pieces)."""
+    tlo, thi, _ = bound_range(model.T.fn, np.asarray(lo, dtype=float), np.asarray(hi, dtype=float),
+                              budget=budget, backend=model.backend)
+    return tlo.ravel().tolist(), thi.ravel().tolist()
+
+
+def verify_x0(model, X0, Z, budget=256):
+    """Rigorous ``T(X0) ⊆ Z``: ``{status, detail, witness}`` (boxes as (lo, hi) float lists)."""
+    tlo, thi = image_hull(model, X0[0], X0[1], budget)
+    zlo, zhi = Z
+    worst = None
+    for i in range(len(zlo)):
+        for amount in (zlo[i] - tlo[i], thi[i] - zhi[i]):
+            if amount > 0 and (worst is None or amount > worst[1]):
+                worst = (i, amount)
+    if worst is None:
+        return {"status": "pass", "detail": "T(X0) lies in Z", "witness": None}
+    # a witness: a corner of X0 whose rigorous image lies outside Z
+    for corner in itertools.product(*zip(X0[0], X0[1])):
+        c = list(corner)
+        clo, chi = model.T.natural(c, c)
+        for i in range(len(zlo)):
+            if clo[i] > zhi[i] or chi[i] < zlo[i]:
+                return {"status": "fail", "witness": {"x": [float(v) for v in c], "z_lower": list(clo), "z_upper": list(chi)},
+                        "detail": f"T(X0) leaves Z in z{i + 1}: T at the corner {[round(float(v), 6) for v in c]} of X0 is outside Z"}
+    return {"status": "inconclusive", "witness": None,
+            "detail": f"the enclosure of T(X0) exceeds Z in z{worst[0] + 1} by {worst[1]:.3g}; no corner of X0 maps outside Z"}
+
+
+def displacement_bound(model, lo, hi, depth=0):
+    """Box ⊇ ``{x(t) − x(0) : x(0) ∈ box, u ∈ U, t ∈ [0, τ]}`` from the validated Taylor form in
+    time (the enclosure the W audit uses), bisecting the box when no a-priori enclosure is found:
+    the intersample excursion of any set inside the box is at most this."""
+    lo, hi = list(lo), list(hi)
+    h_hi = fraction_enclosure(model.tau)[1]
+    B = apriori_enclosure(model, lo, hi, model.U_lo, model.U_hi, h_hi)
+    if B is None:
+        if depth >= 8:
+            raise ReachError(f"displacement bound: no a-priori enclosure on {lo}..{hi}, tau = {model.tau}")
+        j = max(range(len(lo)), key=lambda i: hi[i] - lo[i])
+        cut = lo[j] + 0.5 * (hi[j] - lo[j])
+        left_hi, right_lo = list(hi), list(lo)
+        left_hi[j], right_lo[j] = cut, cut
+        a = displacement_bound(model, lo, left_hi, depth + 1)
+        b = displacement_bound(model, right_lo, hi, depth + 1)
+        return [min(x, y) for x, y in zip(a[0], b[0])], [max(x, y) for x, y in zip(a[1], b[1])]
+    dlo, dhi = model.displacement.both(lo + model.U_lo + [0.0], hi + model.U_hi + [h_hi])
+    rlo, rhi = _remainder(model, 0.0, h_hi, B[0], B[1], model.U_lo, model.U_hi)
+    out = box_add(dlo, dhi, rlo, rhi)
+    if model.D_lo is not None:
+        r = _disturbance_radius(model, h_hi, B[0], B[1], model.U_lo, model.U_hi)
+        out = box_add(*out, [-r] * model.n, [r] * model.n)
+    return out
