@@ -7,6 +7,7 @@ expected and what was found.
 __all__ = [
     "VerifiedRMPCError",
     "PlantError",
+    "ExpressionError",
     "LinearizationError",
     "IntervalError",
     "DomainError",
@@ -25,7 +26,8 @@ class VerifiedRMPCError(Exception):
 class PlantError(VerifiedRMPCError, ValueError):
     """A plant file (or embedded plant) is malformed.
 
-    The message starts with the file and the key, e.g. ``plant.toml: sets.X.lower[1]: ...``.
+    The message starts with the file and the key, e.g. ``plant.toml: sets.X.lower[2]: ...``
+    (positions count from 1, as everywhere in the package's messages and printed output).
     """
 
     def __init__(self, source, key, message):
@@ -36,8 +38,25 @@ class PlantError(VerifiedRMPCError, ValueError):
         super().__init__(where + message)
 
 
+class ExpressionError(VerifiedRMPCError, ValueError):
+    """An expression of a plant file is not accepted by the whitelist parser.
+
+    The plant loader turns it into a :class:`PlantError` naming the file and the key.
+    """
+
+
 class LinearizationError(VerifiedRMPCError, ValueError):
-    """The plant cannot be feedback linearized as the method requires (DESIGN §2)."""
+    """The plant cannot be feedback linearized as the method requires.
+
+    ``source`` is the plant file (or embedded plant) when known; the message then starts with
+    it, as a :class:`PlantError`'s does (``plant.toml: relative degrees (1,) sum to 1 < n = 2
+    ...``).  ``reason`` is the message without the file.
+    """
+
+    def __init__(self, message, source=None):
+        self.source = None if source is None else str(source)
+        self.reason = message
+        super().__init__(message if source is None else f"{self.source}: {message}")
 
 
 class IntervalError(VerifiedRMPCError, ValueError):

@@ -17,9 +17,10 @@ from fractions import Fraction
 
 import sympy
 
+from ..errors import ExpressionError
+
 __all__ = [
     "FUNCTIONS",
-    "ExpressionError",
     "parse_expression",
     "number_from_text",
     "validate_identifier",
@@ -61,10 +62,6 @@ MAX_CONSTANT_BITS = 4096
 _IDENTIFIER = re.compile(r"[A-Za-z_][A-Za-z0-9_]*\Z")
 
 
-class ExpressionError(ValueError):
-    """An expression is not accepted; the plant loader turns it into a :class:`PlantError`."""
-
-
 def validate_identifier(name):
     """Return ``name`` if it may be declared (state, input, parameter); else raise."""
     if not isinstance(name, str):
@@ -72,7 +69,7 @@ def validate_identifier(name):
     if not _IDENTIFIER.match(name):
         raise ExpressionError(f"expected an identifier like 'x1', found {name!r}")
     if keyword.iskeyword(name) or name in RESERVED:
-        raise ExpressionError(f"{name!r} is reserved and cannot be declared")
+        raise ExpressionError(f"expected a name that is not reserved (function names and pi), found {name!r}, which is reserved")
     if len(name) > 64:
         raise ExpressionError(f"expected a name of at most 64 characters, found {len(name)}")
     return name
@@ -117,7 +114,7 @@ class _Builder:
             raise ExpressionError(f"expression nested too deeply: more than {MAX_EXPRESSION_DEPTH} levels")
         method = getattr(self, "_" + type(node).__name__, None)
         if method is None:
-            raise ExpressionError(f"{_describe(node)} is not allowed")
+            raise ExpressionError(f"{_describe(node)} is not allowed (expected {_GRAMMAR})")
         return method(node, depth + 1)
 
     def _Expression(self, node, depth):
@@ -126,12 +123,12 @@ class _Builder:
     def _Constant(self, node, depth):
         value = node.value
         if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ExpressionError(f"literal {value!r} is not a real number")
+            raise ExpressionError(f"expected a real number, found literal {value!r}, which is not a real number")
         segment = ast.get_source_segment(self.text, node)
         if segment is None:
             raise ExpressionError(f"cannot read the text of literal {value!r}")
         if value != value or value in (float("inf"), float("-inf")):
-            raise ExpressionError(f"non-finite number {segment!r}")
+            raise ExpressionError(f"expected a finite number, found non-finite number {segment!r}")
         return number_from_text(segment)
 
     def _Name(self, node, depth):
@@ -140,8 +137,8 @@ class _Builder:
         if node.id in self.names:
             return self.names[node.id]
         if node.id in FUNCTIONS:
-            raise ExpressionError(f"function {node.id!r} used without a call")
-        raise ExpressionError(f"unknown name {node.id!r}")
+            raise ExpressionError(f"function {node.id!r} used without a call (expected {node.id}(...))")
+        raise ExpressionError(f"unknown name {node.id!r} (expected {_known_names(self.names)})")
 
     def _UnaryOp(self, node, depth):
         operand = self.build(node.operand, depth)
@@ -149,12 +146,15 @@ class _Builder:
             return -operand
         if isinstance(node.op, ast.UAdd):
             return operand
-        raise ExpressionError(f"operator {type(node.op).__name__} is not allowed")
+        raise ExpressionError(f"operator {_OPERATOR_NAMES.get(type(node.op), type(node.op).__name__)} is not allowed "
+                              "(expected unary + or -)")
 
     def _BinOp(self, node, depth):
         op = type(node.op)
         if op not in (ast.Add, ast.Sub, ast.Mult, ast.Div, ast.Pow):
-            raise ExpressionError(f"operator {_OPERATOR_NAMES.get(op, op.__name__)} is not allowed")
+            hint = " (powers are written **, e.g. x1**3)" if op is ast.BitXor else ""
+            raise ExpressionError(f"operator {_OPERATOR_NAMES.get(op, op.__name__)} is not allowed{hint} "
+                                  f"(expected one of {_OPERATORS})")
         left = self.build(node.left, depth)
         right = self.build(node.right, depth)
         if op is ast.Add:
@@ -165,7 +165,7 @@ class _Builder:
             return left * right
         if op is ast.Div:
             if right == 0:
-                raise ExpressionError("division by zero")
+                raise ExpressionError(f"expected a non-zero divisor, found division by zero in {_text(left)}/{_text(right)}")
             return left / right
         return self._power(left, right)
 
@@ -175,31 +175,42 @@ class _Builder:
         p, q = int(exponent.p), int(exponent.q)
         if abs(p) > MAX_EXPONENT or q > MAX_EXPONENT:
             raise ExpressionError(f"exponent {exponent} too large: numerator and denominator at most {MAX_EXPONENT}")
+        # A rational base is folded by SymPy, so its size is bounded here; any other base (a
+        # constant built from pi or functions, or an expression) stays symbolic, bounded by the
+        # node count.
         if base.is_Rational:
             if base == 0 and p < 0:
-                raise ExpressionError("zero raised to a negative power")
+                raise ExpressionError(f"expected a non-zero base for the negative power {exponent}, found zero raised to a negative power")
             if _bits(base) * abs(p) > MAX_CONSTANT_BITS:
                 raise ExpressionError(f"number too large: {base}**{exponent} exceeds {MAX_CONSTANT_BITS} bits")
-        elif base.is_number:
-            # A constant built from pi or functions: keep it symbolic, bounded by the node count.
-            pass
         return base ** exponent
 
     def _Call(self, node, depth):
         if not isinstance(node.func, ast.Name):
-            raise ExpressionError(f"{_describe(node.func)} cannot be called: only {', '.join(sorted(FUNCTIONS))}")
+            raise ExpressionError(f"expected a call of one of {', '.join(sorted(FUNCTIONS))}, found a call of "
+                                  f"{_describe(node.func)}, which cannot be called")
         name = node.func.id
         if name not in FUNCTIONS:
-            raise ExpressionError(f"unknown function {name!r}: allowed are {', '.join(sorted(FUNCTIONS))}")
+            raise ExpressionError(f"unknown function {name!r} (expected one of {', '.join(sorted(FUNCTIONS))})")
         if node.keywords or len(node.args) != 1 or isinstance(node.args[0], ast.Starred):
-            raise ExpressionError(f"function {name!r} takes exactly one positional argument")
+            raise ExpressionError(f"function {name!r} takes exactly one positional argument, found {len(node.args)} positional and {len(node.keywords)} keyword")
         return FUNCTIONS[name](self.build(node.args[0], depth))
 
 
 _OPERATOR_NAMES = {
     ast.FloorDiv: "//", ast.Mod: "%", ast.MatMult: "@", ast.BitAnd: "&", ast.BitOr: "|",
-    ast.BitXor: "^", ast.LShift: "<<", ast.RShift: ">>",
+    ast.BitXor: "^", ast.LShift: "<<", ast.RShift: ">>", ast.Invert: "~", ast.Not: "not",
 }
+_OPERATORS = "+ - * / **"
+_GRAMMAR = f"numbers, declared names, pi, {_OPERATORS}, parentheses and calls of {', '.join(sorted(FUNCTIONS))}"
+#: At most this many names are listed in an "unknown name" message.
+_MAX_LISTED_NAMES = 20
+
+
+def _known_names(names):
+    listed = sorted(names)
+    shown = ", ".join(listed[:_MAX_LISTED_NAMES]) + (", ..." if len(listed) > _MAX_LISTED_NAMES else "")
+    return f"one of {shown} or pi" if listed else "a number or pi (no names are declared here)"
 
 _DESCRIPTIONS = {
     "Attribute": "attribute access", "Subscript": "subscript", "Lambda": "lambda",
@@ -210,6 +221,10 @@ _DESCRIPTIONS = {
     "NamedExpr": "assignment expression", "Starred": "starred argument", "Await": "await",
     "Yield": "yield", "YieldFrom": "yield", "Slice": "slice",
 }
+
+
+def _text(e):
+    return str(e) if len(str(e)) <= 40 else str(e)[:37] + "..."
 
 
 def _describe(node):
@@ -240,22 +255,22 @@ def parse_expression(text, names):
         raise ExpressionError(f"expected a number or an expression string, found boolean {text}")
     if isinstance(text, int):
         if abs(text).bit_length() > 200:
-            raise ExpressionError("integer too large (more than 200 bits)")
+            raise ExpressionError(f"integer too large: expected at most 200 bits, found {abs(text).bit_length()}")
         return sympy.Integer(text)
     if type(text).__name__ == "Decimal":
         if not text.is_finite():
-            raise ExpressionError(f"non-finite number {text}")
+            raise ExpressionError(f"expected a finite number, found non-finite number {text}")
         return number_from_text(str(text))
     if isinstance(text, float):
         if text != text or text in (float("inf"), float("-inf")):
-            raise ExpressionError(f"non-finite number {text}")
+            raise ExpressionError(f"expected a finite number, found non-finite number {text}")
         return number_from_text(repr(text))
     if not isinstance(text, str):
         raise ExpressionError(f"expected a number or an expression string, found {type(text).__name__}")
     if len(text) > MAX_EXPRESSION_CHARS:
         raise ExpressionError(f"expression too long: {len(text)} characters, at most {MAX_EXPRESSION_CHARS}")
     if not text.strip():
-        raise ExpressionError("empty expression")
+        raise ExpressionError("expected an expression, found an empty expression")
     try:
         tree = ast.parse(text.strip(), mode="eval")
     except SyntaxError as exc:

@@ -1,8 +1,18 @@
-"""Plant files: the TOML schema of DESIGN §5, validated into a :class:`Plant`.
+"""Plant files: the TOML schema, validated into a :class:`Plant`.
 
-Every validation error is a :class:`PlantError` naming the file and the key
-(``sets.X.lower[1]``).  Nothing from the file is executed: numbers come through ``tomllib``
-(floats kept as their decimal text), expressions through :mod:`.expressions`.
+Every validation error is a :class:`PlantError` naming the file and the key, and saying what
+was expected and what was found (``bad.toml: sets.X.lower[2]: lower bound 2 exceeds upper
+bound pi/3``).  Positions in keys count from 1 (``dynamics.f[2]`` is the second entry, the
+equation of the second state), as in the output of ``verifiedrmpc derive``.  Nothing from the
+file is executed: numbers come through ``tomllib`` (floats kept as their decimal text),
+expressions through :mod:`.expressions`.
+
+Schema: top-level ``name``, ``description``, ``states``, ``inputs``; tables ``[parameters]``
+(optional), ``[dynamics]`` (``f``, ``G``, ``output``), ``[sets]`` (``X``, ``U``, ``E``, ``W``
+required, ``W = "auto"`` allowed; ``Z``, ``X0``, ``D`` optional; each a box ``{lower, upper}``
+or an H-polytope ``{A, b}``), ``[controller]`` (``tau``, ``N``; optional ``Q``, ``R``, ``K``
+and ``constraints = "continuous" | "sampled"``), ``[printed]`` (optional).  The equilibrium
+is ``x_e = 0``; there is no key for it.
 """
 
 import decimal
@@ -14,9 +24,9 @@ import numpy as np
 import scipy.optimize
 import sympy
 
-from ..errors import PlantError
-from .expressions import ExpressionError, parse_expression, validate_identifier
-from .model import BoxSpec, HSpec, Plant
+from ..errors import ExpressionError, PlantError
+from .expressions import parse_expression, validate_identifier
+from .model import CONSTRAINT_SEMANTICS, BoxSpec, HSpec, Plant
 
 __all__ = ["load_plant", "plant_from_text", "embedded_plants", "MAX_FILE_BYTES", "MAX_STATES"]
 
@@ -24,8 +34,12 @@ MAX_FILE_BYTES = 200_000
 MAX_STATES = 12
 MAX_HORIZON = 200
 MAX_SET_ROWS = 200
-SET_NAMES_N = ("X", "E", "W", "Z", "X0", "D")   # sets in R^n
-OPTIONAL_SETS = ("W", "Z", "X0", "D")
+#: The sets of ``[sets]``, in the order they are validated; ``U`` lives in the input space.
+SET_NAMES = ("X", "U", "E", "W", "Z", "X0", "D")
+REQUIRED_SETS = ("X", "U", "E", "W")
+#: Sets that must contain the origin because they bound errors or noise around 0.
+ZERO_CENTRED_SETS = ("E", "W", "D")
+CONTROLLER_KEYS = ("tau", "N", "Q", "R", "K", "constraints")
 
 _TOP_KEYS = {"name", "description", "states", "inputs", "parameters", "dynamics", "sets", "controller",
              "printed"}
@@ -79,7 +93,7 @@ def load_plant(name_or_path):
 def plant_from_text(text, source="<string>"):
     """Validate the TOML text of a plant file into a :class:`Plant`."""
     if not text.strip():
-        raise PlantError(source, "", "empty file: expected a plant description in TOML")
+        raise PlantError(source, "", "expected a plant description in TOML, found an empty file")
     if len(text) > MAX_FILE_BYTES:
         raise PlantError(source, "", f"file too large: {len(text)} characters, at most {MAX_FILE_BYTES}")
     try:
@@ -98,14 +112,14 @@ class _Validator:
 
     def get(self, table, key, path, kind):
         if key not in table:
-            self.fail(path, f"missing required key (expected {kind})")
+            self.fail(path, f"missing required key (expected {kind}, found nothing)")
         return table[key]
 
     def table(self, data, key, path=None, required=True):
         path = path or key
         if key not in data:
             if required:
-                self.fail(path, "missing required section")
+                self.fail(path, f"missing required section (expected a table [{path}], found nothing)")
             return None
         value = data[key]
         if not isinstance(value, dict):
@@ -126,10 +140,10 @@ class _Validator:
             try:
                 out.append(validate_identifier(item))
             except ExpressionError as exc:
-                self.fail(f"{key}[{i}]", str(exc))
+                self.fail(_at(key, i), str(exc))
         if len(set(out)) != len(out):
             dup = next(n for n in out if out.count(n) > 1)
-            self.fail(key, f"name {dup!r} declared twice")
+            self.fail(key, f"expected distinct names, found {dup!r} declared twice")
         return out
 
     def expr(self, value, path, names, hint=""):
@@ -142,7 +156,7 @@ class _Validator:
         try:
             e = parse_expression(value, names)
         except ExpressionError as exc:
-            hint = " (a constant is expected here: numbers, pi and parameters)" if "unknown name" in str(exc) else ""
+            hint = ": a constant is expected here (numbers, pi and parameters)" if "unknown name" in str(exc) else ""
             self.fail(path, str(exc) + hint)
         if e.free_symbols:
             self.fail(path, f"expected a constant, found an expression in {sorted(map(str, e.free_symbols))}")
@@ -162,7 +176,7 @@ class _Validator:
             self.fail(path, f"expected a list of {length} numbers, found {_kind(value)}")
         if len(value) != length:
             self.fail(path, f"expected {length} entries, found {len(value)}")
-        return tuple(self.constant(v, f"{path}[{i}]", names) for i, v in enumerate(value))
+        return tuple(self.constant(v, _at(path, i), names) for i, v in enumerate(value))
 
     def matrix(self, value, path, rows, cols, names, constant=True):
         if not isinstance(value, list):
@@ -172,11 +186,11 @@ class _Validator:
         out = []
         for i, row in enumerate(value):
             if not isinstance(row, list):
-                self.fail(f"{path}[{i}]", f"expected a row (list of {cols}), found {_kind(row)}")
+                self.fail(_at(path, i), f"expected a row (list of {cols}), found {_kind(row)}")
             if len(row) != cols:
-                self.fail(f"{path}[{i}]", f"expected {cols} columns, found {len(row)}")
+                self.fail(_at(path, i), f"expected {cols} columns, found {len(row)}")
             conv = self.constant if constant else self.expr
-            out.append([conv(v, f"{path}[{i}][{j}]", names) for j, v in enumerate(row)])
+            out.append([conv(v, _at(path, i, j), names) for j, v in enumerate(row)])
         return out
 
     # --- sections -------------------------------------------------------------------------
@@ -184,7 +198,7 @@ class _Validator:
     def plant(self, data):
         unknown = sorted(set(data) - _TOP_KEYS)
         if unknown:
-            self.fail(unknown[0], f"unknown key (expected one of {', '.join(sorted(_TOP_KEYS))})")
+            self.fail(unknown[0], f"unknown key {unknown[0]!r} (expected one of {', '.join(sorted(_TOP_KEYS))})")
         name = self.string(self.get(data, "name", "name", "a string"), "name")
         description = self.string(data.get("description", ""), "description")
         states = self.names(data, "states")
@@ -193,23 +207,23 @@ class _Validator:
             self.fail("states", f"expected at most {MAX_STATES} states, found {len(states)}")
         clash = set(states) & set(inputs)
         if clash:
-            self.fail("inputs", f"name {sorted(clash)[0]!r} is both a state and an input")
+            self.fail("inputs", f"expected input names distinct from the states, found {sorted(clash)[0]!r} in both")
         xs = [sympy.Symbol(s, real=True) for s in states]
         us = [sympy.Symbol(u, real=True) for u in inputs]
         params = self.parameters(data, set(states) | set(inputs))
-        names = dict(params)
-        names.update({s.name: s for s in xs})
-        names.update({u.name: u for u in us})
-        f, G, h = self.dynamics(data, xs, us, names)
+        # expressions of the dynamics may use the parameters and the states (not the inputs)
+        state_names = dict(params)
+        state_names.update({s.name: s for s in xs})
+        f, G, h = self.dynamics(data, xs, us, state_names)
         sets = self.sets(data, len(xs), len(us), params)
-        tau, N, Q, R, K = self.controller(data, len(xs), len(us), params)
-        printed, printed_source = self.printed(data, xs, us, names)
+        tau, N, Q, R, K, constraints = self.controller(data, len(xs), len(us), params)
+        printed, printed_source = self.printed(data, xs, us, state_names)
         return Plant(name=name, description=description, states=tuple(xs), inputs=tuple(us),
-                     f=f, G=G, h=h, sets=sets, tau=tau, N=N, Q=Q, R=R, K=K,
+                     f=f, G=G, h=h, sets=sets, tau=tau, N=N, Q=Q, R=R, K=K, constraints=constraints,
                      parameters=params, source=self.source, printed=printed,
                      printed_source=printed_source)
 
-    def printed(self, data, xs, us, names):
+    def printed(self, data, xs, us, state_names):
         """Optional ``[printed]``: formulas as a paper prints them, to compare with the derivation.
 
         Keys ``T`` (n expressions), ``b`` (m), ``R`` (m rows of m), ``u`` (m, in the states
@@ -222,13 +236,13 @@ class _Validator:
         n, m = len(xs), len(us)
         for key in table:
             if key not in PRINTED_KEYS + ("source",):
-                self.fail(f"printed.{key}", f"unknown key (expected {', '.join(PRINTED_KEYS)}, source)")
-        state_names = {k: v for k, v in names.items() if k not in {u.name for u in us}}
+                self.fail(f"printed.{key}", f"unknown key {key!r} (expected {', '.join(PRINTED_KEYS)}, source)")
         vnames = dict(state_names)
         v_symbols = [sympy.Symbol(f"v{i + 1}", real=True) for i in range(m)]
         for sym in v_symbols + ([sympy.Symbol("v", real=True)] if m == 1 else []):
             if sym.name in state_names:
-                self.fail("printed", f"the name {sym.name!r} of a state hides the linearizing input v")
+                self.fail("printed", f"expected no state or parameter named {sym.name!r} (the linearizing input), "
+                                     f"found one, which hides it")
         vnames.update({s.name: s for s in v_symbols})
         if m == 1:
             vnames["v"] = v_symbols[0]
@@ -238,9 +252,10 @@ class _Validator:
             if key in table:
                 raw = table[key]
                 if not isinstance(raw, list) or len(raw) != size:
-                    self.fail(f"printed.{key}", f"expected a list of {size} expressions")
+                    found = f"{len(raw)} entries" if isinstance(raw, list) else _kind(raw)
+                    self.fail(f"printed.{key}", f"expected a list of {size} expressions, found {found}")
                 scope = vnames if key == "u" else state_names
-                out[key] = sympy.Matrix([self.expr(v, f"printed.{key}[{i}]", scope) for i, v in enumerate(raw)])
+                out[key] = sympy.Matrix([self.expr(v, _at(f"printed.{key}", i), scope) for i, v in enumerate(raw)])
         if "R" in table:
             out["R"] = sympy.Matrix(self.matrix(table["R"], "printed.R", m, m, state_names, constant=False))
         source = self.string(table.get("source", ""), "printed.source")
@@ -256,24 +271,24 @@ class _Validator:
             except ExpressionError as exc:
                 self.fail(path, str(exc))
             if key in taken:
-                self.fail(path, f"parameter {key!r} has the name of a state or input")
+                self.fail(path, f"expected a parameter name distinct from the states and inputs, found {key!r}, "
+                                "which is a state or input")
             params[key] = self.constant(value, path, params)
         return params
 
-    def dynamics(self, data, xs, us, names):
+    def dynamics(self, data, xs, us, state_names):
         table = self.table(data, "dynamics")
         n, m = len(xs), len(us)
         for key in table:
             if key not in ("f", "G", "output"):
-                self.fail(f"dynamics.{key}", "unknown key (expected f, G, output)")
-        state_names = {k: v for k, v in names.items() if k not in {u.name for u in us}}
+                self.fail(f"dynamics.{key}", f"unknown key {key!r} (expected f, G, output)")
         f_raw = self.get(table, "f", "dynamics.f", f"a list of {n} expressions")
         if not isinstance(f_raw, list) or len(f_raw) != n:
             self.fail("dynamics.f", f"expected a list of {n} expressions (one per state), found "
                       + (f"{len(f_raw)} entries" if isinstance(f_raw, list) else _kind(f_raw)))
-        input_hint = (" (inputs enter only through G: the dynamics are x' = f(x) + G(x) u)"
+        input_hint = (": inputs enter only through G (the dynamics are x' = f(x) + G(x) u)"
                       if any(u.name in str(f_raw) for u in us) else "")
-        f = sympy.Matrix([self.expr(v, f"dynamics.f[{i}]", state_names, input_hint) for i, v in enumerate(f_raw)])
+        f = sympy.Matrix([self.expr(v, _at("dynamics.f", i), state_names, input_hint) for i, v in enumerate(f_raw)])
         G = sympy.Matrix(self.matrix(self.get(table, "G", "dynamics.G", f"{n} rows of {m}"),
                                      "dynamics.G", n, m, state_names, constant=False))
         h_raw = self.get(table, "output", "dynamics.output", f"a list of {m} expressions")
@@ -282,20 +297,20 @@ class _Validator:
         if len(h_raw) != m:
             self.fail("dynamics.output", f"expected {m} outputs (as many as inputs: the system must be square), "
                                          f"found {len(h_raw)}")
-        h = sympy.Matrix([self.expr(v, f"dynamics.output[{i}]", state_names) for i, v in enumerate(h_raw)])
+        h = sympy.Matrix([self.expr(v, _at("dynamics.output", i), state_names) for i, v in enumerate(h_raw)])
         return f, G, h
 
     def sets(self, data, n, m, params):
         table = self.table(data, "sets")
-        allowed = {"X", "U", "E", "W", "Z", "X0", "D"}
         for key in table:
-            if key not in allowed:
-                self.fail(f"sets.{key}", f"unknown set (expected one of {', '.join(sorted(allowed))})")
+            if key not in SET_NAMES:
+                self.fail(f"sets.{key}", f"unknown set {key!r} (expected one of {', '.join(SET_NAMES)})")
         out = {}
-        for key in ("X", "U", "E", "W"):
+        for key in REQUIRED_SETS:
             if key not in table:
-                self.fail(f"sets.{key}", "missing required set" + (' (use W = "auto" to compute it)' if key == "W" else ""))
-        for key in ("X", "U", "E", "W", "Z", "X0", "D"):
+                self.fail(f"sets.{key}", "missing required set (expected a box {lower, upper} or an H-polytope {A, b}"
+                          + (', or W = "auto" to compute it' if key == "W" else "") + ", found nothing)")
+        for key in SET_NAMES:
             if key not in table:
                 continue
             value = table[key]
@@ -303,12 +318,14 @@ class _Validator:
                 continue
             dim = m if key == "U" else n
             out[key] = self.one_set(value, f"sets.{key}", dim, params)
-        for key in ("E", "W", "D"):
-            if key in out and not out[key].contains_origin():
-                self.fail(f"sets.{key}", "must contain the origin (a bounded error/noise set around 0)")
-        for key in ("X", "U"):
-            if not out[key].contains_origin():
-                self.fail(f"sets.{key}", "must contain the origin (the equilibrium the controller regulates to)")
+        for key in SET_NAMES:
+            if key not in out:
+                continue
+            why = ("a bounded error/noise set around 0" if key in ZERO_CENTRED_SETS
+                   else "the equilibrium x_e = 0 the controller regulates to" if key in ("X", "U") else None)
+            if why is not None and not out[key].contains_origin():
+                self.fail(f"sets.{key}", f"expected a set containing the origin ({why}), found "
+                                         f"{_origin_outside(out[key])}")
         return out
 
     def one_set(self, value, path, dim, params):
@@ -322,7 +339,8 @@ class _Validator:
             upper = self.vector(value["upper"], f"{path}.upper", dim, params)
             for i, (lo, hi) in enumerate(zip(lower, upper)):
                 if not bool(lo <= hi):
-                    self.fail(f"{path}.lower[{i}]", f"lower bound {lo} exceeds upper bound {hi}")
+                    self.fail(_at(f"{path}.lower", i), f"expected lower <= upper, found lower bound {lo} exceeds "
+                                                       f"upper bound {hi}")
             return BoxSpec(lower, upper)
         if keys == {"A", "b"}:
             rows = value["A"]
@@ -334,7 +352,7 @@ class _Validator:
             b = self.vector(value["b"], f"{path}.b", len(A), params)
             for i, row in enumerate(A):
                 if all(a == 0 for a in row):
-                    self.fail(f"{path}.A[{i}]", "row of zeros (not a half-space)")
+                    self.fail(_at(f"{path}.A", i), "expected a non-zero row (a half-space), found a row of zeros")
             self.bounded_nonempty(A, b, path)
             return HSpec(tuple(tuple(r) for r in A), b)
         self.fail(path, f"expected keys lower/upper (box) or A/b (H-polytope), found {', '.join(sorted(keys)) or 'none'}")
@@ -350,20 +368,21 @@ class _Validator:
                 c[j] = -sign
                 res = scipy.optimize.linprog(c, A_ub=A_f, b_ub=b_f, bounds=[(None, None)] * n, method="highs")
                 if res.status == 2:
-                    self.fail(path, "the H-polytope is empty (its inequalities have no common point)")
+                    self.fail(path, "expected a non-empty set, found that the H-polytope is empty "
+                                    "(its inequalities have no common point)")
                 if res.status == 3:
-                    self.fail(path, f"the H-polytope is unbounded in direction {'+' if sign > 0 else '-'}x{j + 1} "
-                                    "(expected a bounded set)")
+                    self.fail(path, f"expected a bounded set, found that the H-polytope is unbounded in direction "
+                                    f"{'+' if sign > 0 else '-'}x{j + 1}")
 
     def controller(self, data, n, m, params):
         table = self.table(data, "controller")
-        allowed = {"tau", "N", "Q", "R", "K"}
         for key in table:
-            if key not in allowed:
-                self.fail(f"controller.{key}", f"unknown key (expected one of {', '.join(sorted(allowed))})")
+            if key not in CONTROLLER_KEYS:
+                self.fail(f"controller.{key}", f"unknown key {key!r} (expected one of {', '.join(CONTROLLER_KEYS)})")
         tau = self.constant(self.get(table, "tau", "controller.tau", "a positive number"), "controller.tau", params)
         if not tau.is_Rational:
             self.fail("controller.tau", f"expected a rational sampling period (e.g. 0.1), found {tau}")
+        tau = sympy.Rational(tau)
         if not tau > 0:
             self.fail("controller.tau", f"expected a positive sampling period, found {tau}")
         if tau > 1000:
@@ -378,7 +397,11 @@ class _Validator:
         K = None
         if "K" in table:
             K = sympy.Matrix(self.matrix(table["K"], "controller.K", m, n, params))
-        return sympy.Rational(tau), N, Q, R, K
+        constraints = table.get("constraints", CONSTRAINT_SEMANTICS[0])
+        if constraints not in CONSTRAINT_SEMANTICS:
+            self.fail("controller.constraints", f"expected {' or '.join(map(repr, CONSTRAINT_SEMANTICS))}, "
+                                                f"found {_kind(constraints)}")
+        return tau, N, Q, R, K, constraints
 
     def weight(self, value, path, dim, params, definite):
         if value == "identity":
@@ -387,15 +410,37 @@ class _Validator:
             self.fail(path, f"expected \"identity\" or a {dim}x{dim} matrix, found string {value!r}")
         W = sympy.Matrix(self.matrix(value, path, dim, dim, params))
         if W != W.T:
-            self.fail(path, "expected a symmetric matrix")
+            i, j = next((i, j) for i in range(dim) for j in range(dim) if W[i, j] != W[j, i])
+            self.fail(path, f"expected a symmetric matrix, found entry [{i + 1}][{j + 1}] = {W[i, j]} "
+                            f"but [{j + 1}][{i + 1}] = {W[j, i]}")
         # Validation only (no certificate rests on it): float eigenvalues of the exact matrix.
         vals = np.linalg.eigvalsh(np.array(W.evalf(30).tolist(), dtype=float))
         lowest = float(vals.min())
         if definite and not lowest > 0:
-            self.fail(path, f"expected a positive definite matrix, smallest eigenvalue {lowest:.3g}")
+            self.fail(path, f"expected a positive definite matrix, found smallest eigenvalue {lowest:.3g}")
         if not definite and lowest < -1e-12 * max(1.0, float(abs(vals).max())):
-            self.fail(path, f"expected a positive semidefinite matrix, smallest eigenvalue {lowest:.3g}")
+            self.fail(path, f"expected a positive semidefinite matrix, found smallest eigenvalue {lowest:.3g}")
         return W
+
+
+def _at(path, *positions):
+    """Key of an entry: positions count from 1 (``_at("dynamics.f", 0)`` is ``dynamics.f[1]``)."""
+    return path + "".join(f"[{p + 1}]" for p in positions)
+
+
+def _origin_outside(spec):
+    """Text saying why a :class:`BoxSpec` or :class:`HSpec` misses the origin."""
+    if isinstance(spec, BoxSpec):
+        for i, (lo, hi) in enumerate(zip(spec.lower, spec.upper)):
+            if not lo <= 0:
+                return f"lower[{i + 1}] = {lo} > 0"
+            if not hi >= 0:
+                return f"upper[{i + 1}] = {hi} < 0"
+    else:
+        for i, bi in enumerate(spec.b):
+            if not bi >= 0:
+                return f"b[{i + 1}] = {bi} < 0 (row {i + 1} excludes 0)"
+    return "a set without the origin"
 
 
 def _kind(value):

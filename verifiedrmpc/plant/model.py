@@ -4,7 +4,10 @@ from dataclasses import dataclass, field
 
 import sympy
 
-__all__ = ["BoxSpec", "HSpec", "Plant"]
+__all__ = ["BoxSpec", "HSpec", "Plant", "CONSTRAINT_SEMANTICS"]
+
+#: Values of ``[controller] constraints``; the first is the default.
+CONSTRAINT_SEMANTICS = ("continuous", "sampled")
 
 
 @dataclass(frozen=True)
@@ -45,7 +48,9 @@ class Plant:
     parameters have been substituted.  ``sets`` maps ``X, U, E`` (and optionally ``W, Z, X0,
     D``) to :class:`BoxSpec` or :class:`HSpec`; ``W`` is absent when the file says ``"auto"``.
     ``printed`` holds formulas as a paper prints them (``T``, ``b``, ``R``, ``u``; ``u`` in the
-    placeholder symbols ``v1 .. vm``), for comparison only.
+    placeholder symbols ``v1 .. vm``), for comparison only.  ``constraints`` is the semantics of
+    the state constraint: ``"continuous"`` (the default: ``x(t)`` stays in X also between
+    samples) or ``"sampled"`` (at sample times only).  The equilibrium is always ``x_e = 0``.
     """
 
     name: str
@@ -61,6 +66,7 @@ class Plant:
     Q: sympy.Matrix
     R: sympy.Matrix
     K: object = None
+    constraints: str = "continuous"
     parameters: dict = field(default_factory=dict)
     source: str = ""
     printed: dict = field(default_factory=dict)

@@ -1,4 +1,4 @@
-"""Input-output feedback linearization of ``x' = f(x) + G(x) u``, ``y = h(x)`` (DESIGN §2).
+"""Input-output feedback linearization of ``x' = f(x) + G(x) u``, ``y = h(x)``.
 
 Lie derivatives, vector relative degree, ``T``, ``M = dT/dx``, the Hessians of each ``T_i``,
 ``b(x) = L_f^rho h`` (the paper's alpha), the decoupling matrix ``R(x)`` (the paper's beta),
@@ -28,6 +28,10 @@ __all__ = [
     "brunovsky_matrices",
     "discretize_brunovsky",
     "closed_form_inverse",
+    "quadratic_inverses",
+    "invert_for",
+    "BranchCondition",
+    "region_samples",
     "linearize",
 ]
 
@@ -40,7 +44,7 @@ def lie_derivative(expr, field, states):
 #: Expressions up to this many operations are simplified; larger ones are kept as they are
 #: (``simplify`` can take unbounded time on large expressions).
 SIMPLIFY_LIMIT = 60
-#: ``sympy.solve`` is used for T^-1 only on quadratics of at most this many operations.
+#: The quadratic formula is used for T^-1 only on quadratics of at most this many operations.
 SOLVE_LIMIT = 40
 #: A derived expression with more operations than this is refused (expression swell).
 MAX_DERIVED_OPS = 20000
@@ -103,7 +107,15 @@ def is_identically_zero(expr, symbols, samples=6, seed=0):
 
 @dataclass(frozen=True)
 class Linearization:
-    """The SymPy results of :func:`linearize` (names as in DESIGN §5, Python API)."""
+    """The SymPy results of :func:`linearize`.
+
+    ``T`` (``z = T(x)``), ``M = dT/dx``, ``hessians`` (one per component of ``T``), ``b`` and
+    ``R`` (``y^(rho) = b(x) + R(x) u``), ``u`` (``u(x, v) = R^-1 (v - b)`` in the symbols
+    ``v``), ``T_inv`` (closed form in the symbols ``z``, or ``None``), ``A_c``, ``B_c`` (the
+    Brunovsky form) and the exact zero-order-hold ``A``, ``B`` for the period ``tau``.
+    ``T_inv_conditions`` are the :class:`BranchCondition` under which ``T_inv(T(x)) = x``
+    (empty when ``T_inv`` is ``None`` or when every step holds on the whole real line).
+    """
 
     states: tuple
     inputs: tuple
@@ -122,6 +134,7 @@ class Linearization:
     A: sympy.Matrix
     B: sympy.Matrix
     tau: sympy.Rational
+    T_inv_conditions: tuple = ()
 
     @property
     def n(self):
@@ -209,15 +222,90 @@ _INVERSES = {
     sympy.sinh: sympy.asinh, sympy.tanh: sympy.atanh,
 }
 
+_HALF_PI = sympy.pi / 2
+#: For each peeled function f, where its argument y must lie for ``f^-1(f(y)) = y`` (kind,
+#: lower, upper), or ``None`` when the identity holds for every real y in f's domain.
+_BRANCHES = {
+    sympy.sin: ("closed", -_HALF_PI, _HALF_PI, "asin(sin(y)) = y"),
+    sympy.cos: ("closed", sympy.Integer(0), sympy.pi, "acos(cos(y)) = y"),
+    sympy.tan: ("open", -_HALF_PI, _HALF_PI, "atan(tan(y)) = y"),
+    sympy.asin: ("closed", sympy.Integer(-1), sympy.Integer(1), "sin(asin(y)) = y"),
+    sympy.acos: ("closed", sympy.Integer(-1), sympy.Integer(1), "cos(acos(y)) = y"),
+    sympy.log: ("open", sympy.Integer(0), sympy.oo, "exp(log(y)) = y"),
+    sympy.atan: None, sympy.exp: None, sympy.sinh: None, sympy.tanh: None,
+}
 
-def invert_for(expr, var, target):
+
+@dataclass(frozen=True)
+class BranchCondition:
+    """A condition under which one peeled step of the closed-form ``T^-1`` undoes its operation.
+
+    ``T^-1(T(x)) = x`` holds at every point ``x`` where all the conditions of a
+    :class:`Linearization` hold (see :func:`invert_for`).
+
+    Attributes
+    ----------
+    expression : sympy.Expr
+        A sub-expression of ``T`` in the states.
+    kind : {"closed", "open", "nonzero"}
+        ``lower <= expression <= upper``, ``lower < expression < upper``, or ``expression != 0``
+        (``lower``, ``upper`` unused).
+    lower, upper : sympy.Expr
+        Exact bounds (``-oo``/``oo`` for none).
+    step : str
+        The identity the condition makes true, e.g. ``"asin(sin(y)) = y"``.
+    """
+
+    expression: sympy.Expr
+    kind: str
+    lower: sympy.Expr = -sympy.oo
+    upper: sympy.Expr = sympy.oo
+    step: str = ""
+
+    def allowed_text(self):
+        """The allowed set as text: ``[-pi/2, pi/2]``, ``(0, oo)``, ``!= 0``."""
+        if self.kind == "nonzero":
+            return "!= 0"
+        left, right = ("[", "]") if self.kind == "closed" else ("(", ")")
+        if self.kind == "closed" and self.upper == sympy.oo:
+            right = ")"
+        return f"{left}{self.lower}, {self.upper}{right}"
+
+    def __str__(self):
+        where = f"{self.expression} != 0" if self.kind == "nonzero" else f"{self.expression} in {self.allowed_text()}"
+        return f"{where} ({self.step})" if self.step else where
+
+
+def _condition(conditions, expression, kind, lower=-sympy.oo, upper=sympy.oo, step=""):
+    if conditions is None:
+        return
+    if kind == "nonzero" and expression.is_number and expression.is_zero is False:
+        return
+    item = BranchCondition(expression, kind, lower, upper, step)
+    if item not in conditions:
+        conditions.append(item)
+
+
+def invert_for(expr, var, target, conditions=None):
     """Solve ``expr = target`` for ``var`` by peeling operations, or ``None``.
 
     Works when ``var`` occurs in exactly one branch at every level of ``expr``: sums and
-    products with terms free of ``var``, odd integer powers, square roots, and the elementary
-    functions with a principal inverse (``sin -> asin``, ``exp -> log``, ...).  The principal
-    branch is returned; callers check it round-trips on their region.  Bounded time: one pass
-    down the expression.  (``sympy.solve`` can run for minutes on such equations.)
+    products with terms free of ``var``, odd integer powers, square roots, reciprocals, and the
+    elementary functions with a principal inverse (``sin -> asin``, ``exp -> log``, ...); even
+    powers are not inverted.  The principal branch is returned.  Bounded time: one pass down
+    the expression.  (``sympy.solve`` can run for minutes on such equations.)
+
+    When ``conditions`` is a list, one :class:`BranchCondition` is appended for each peeled step
+    that undoes its operation only on part of the real line: for ``expr = f(y)`` with ``y`` the
+    sub-expression containing ``var``, ``f^-1(f(y)) = y`` needs ``y`` in ``[-pi/2, pi/2]``
+    (``sin``), ``[0, pi]`` (``cos``), ``(-pi/2, pi/2)`` (``tan``), ``[-1, 1]`` (``asin``,
+    ``acos``), ``(0, oo)`` (``log``), ``[0, oo)`` (``sqrt``, undone by squaring), ``y != 0``
+    (reciprocal, negative odd power), and a product ``c * y`` needs ``c != 0``.  The other
+    steps (sums, odd positive powers, ``exp``, ``atan``, ``sinh``, ``tanh``) hold for every real
+    ``y``.  At a point where every condition holds, substituting ``target = expr`` into the
+    result gives back ``var``: each peeled step then returns exactly the sub-expression it
+    peeled (induction from the outside in).  Symbols of ``expr`` other than ``var`` are
+    treated as known values.
     """
     while expr != var:
         if expr.is_Add or expr.is_Mul:
@@ -225,6 +313,8 @@ def invert_for(expr, var, target):
             if len(inside) != 1:
                 return None
             rest = expr.func(*[a for a in expr.args if not a.has(var)])
+            if expr.is_Mul:
+                _condition(conditions, rest, "nonzero", step="(c*y)/c = y")
             target = target - rest if expr.is_Add else target / rest
             expr = inside[0]
         elif expr.is_Pow:
@@ -232,15 +322,20 @@ def invert_for(expr, var, target):
             if e.has(var) or not e.is_Rational:
                 return None
             if e.is_Integer and int(e) % 2 == 1:
+                if int(e) < 0:
+                    _condition(conditions, base, "nonzero", step=f"y = (y**{e})**(1/{e})")
                 target = sympy.real_root(target, int(e)) if int(e) > 0 else sympy.real_root(1 / target, -int(e))
             elif e == sympy.Rational(1, 2):
+                _condition(conditions, base, "closed", sympy.Integer(0), sympy.oo, "sqrt(y)**2 = y")
                 target = target ** 2
-            elif e == -1:
-                target = 1 / target
             else:
                 return None
             expr = base
         elif expr.func in _INVERSES and len(expr.args) == 1:
+            branch = _BRANCHES[expr.func]
+            if branch is not None:
+                kind, lower, upper, step = branch
+                _condition(conditions, expr.args[0], kind, lower, upper, step)
             target = _INVERSES[expr.func](target)
             expr = expr.args[0]
         else:
@@ -248,48 +343,82 @@ def invert_for(expr, var, target):
     return target
 
 
-def closed_form_inverse(T, states, z, samples):
+def quadratic_inverses(expr, var, target):
+    """Both roots of ``expr = target`` for ``expr`` of degree 2 in ``var``, with their conditions.
+
+    With ``expr = a var**2 + b var + c`` (``a, b, c`` free of ``var``), the roots are
+    ``(-b + s sqrt(b**2 - 4 a (c - target))) / (2 a)`` for ``s = +1, -1``.  At
+    ``target = expr`` the square root is ``|2 a var + b|``, so root ``s`` gives back ``var``
+    exactly where ``s (2 a var + b) >= 0`` (and ``a != 0``).  Returns a list of
+    ``(root, [BranchCondition, ...])``.
+    """
+    a, b, c = sympy.Poly(expr, var).all_coeffs()
+    disc = sympy.sqrt(b ** 2 - 4 * a * (c - target))
+    out = []
+    for s in (1, -1):
+        conditions = []
+        _condition(conditions, a, "nonzero", step="a != 0 of a x**2 + b x + c")
+        _condition(conditions, s * (2 * a * var + b), "closed", sympy.Integer(0), sympy.oo,
+                   f"sqrt((2 a x + b)**2) = {'' if s > 0 else '-'}(2 a x + b)")
+        out.append(((-b + s * disc) / (2 * a), conditions))
+    return out
+
+
+def closed_form_inverse(T, states, z, samples, conditions=None):
     """Closed-form ``T^-1`` by solving the triangular structure one unknown at a time.
 
-    Repeatedly picks a component of ``T(x) = z`` that depends on exactly one unsolved state
-    (once solved states are replaced by their expressions in ``z``), solves it by
-    :func:`invert_for` (or, for a polynomial of degree 2 in the unknown, by ``sympy.solve``),
-    and keeps the real branch that round-trips, ``x_var = T^-1(T(x))_var``, at every point of
-    ``samples`` (points of the region of use, e.g. X).  Returns a column Matrix in ``z``, or
-    ``None`` when the structure is not triangular, a component cannot be solved, or no branch
-    round-trips; later layers then enclose ``T^-1`` numerically.
+    Repeatedly picks a component of ``T(x) = z`` that depends on exactly one unsolved state,
+    solves it by :func:`invert_for` (or, for a polynomial of degree 2 in the unknown, by
+    :func:`quadratic_inverses`), and keeps a real branch that round-trips,
+    ``x_var = T^-1(T(x))_var``, at every point of ``samples`` (exact points of the region of
+    use, e.g. from :func:`region_samples`).  Sampling only *chooses* the branch; it proves
+    nothing.  Returns a column Matrix in ``z``, or ``None`` when the structure is not
+    triangular, a component cannot be solved, or no branch round-trips; later layers then
+    enclose ``T^-1`` numerically.
+
+    When ``conditions`` is a list, the :class:`BranchCondition` of every step of the chosen
+    branches is appended to it, in the states: each component is peeled with the states solved
+    before it kept as symbols, so at a point where all conditions hold every step recovers its
+    state exactly (by induction over the solving order) and ``T^-1(T(x)) = x``.  The
+    verification on a box is :func:`verifiedrmpc.reach.regularity.inverse_branch_check`.
     """
     solution = {}
+    found = []
     remaining = list(range(len(states)))
     z_values = [[point_value(T[i], dict(zip(states, p))) for i in range(len(states))] for p in samples]
     while remaining:
         progress = False
         for idx in list(remaining):
-            expr = T[idx].subs(solution)
-            deps = [s for s in states if s not in solution and expr.has(s)]
+            deps = [s for s in states if s not in solution and T[idx].has(s)]
             if len(deps) != 1:
                 continue
             var = deps[0]
             candidates = []
-            peeled = invert_for(expr, var, z[idx])
+            steps = []
+            peeled = invert_for(T[idx], var, z[idx], steps)
             if peeled is not None:
-                candidates.append(peeled)
-            elif expr.is_polynomial(var) and sympy.degree(expr, var) == 2 and sympy.count_ops(expr) <= SOLVE_LIMIT:
-                candidates = sympy.solve(sympy.Eq(expr, z[idx]), var)
+                candidates.append((peeled, steps))
+            elif (T[idx].is_polynomial(var) and sympy.degree(T[idx], var) == 2
+                  and sympy.count_ops(T[idx]) <= SOLVE_LIMIT):
+                candidates = quadratic_inverses(T[idx], var, z[idx])
             chosen = None
-            for cand in candidates:
+            for cand, cand_conditions in candidates:
+                cand = cand.subs(solution)
                 if cand.has(sympy.I) or cand.free_symbols - set(z):
                     continue
                 if all(_round_trips(cand, z, zv, p[states.index(var)]) for zv, p in zip(z_values, samples)):
-                    chosen = cand
+                    chosen = (cand, cand_conditions)
                     break
             if chosen is None:
                 return None
-            solution[var] = chosen
+            solution[var] = chosen[0]
+            found.extend(c for c in chosen[1] if c not in found)
             remaining.remove(idx)
             progress = True
         if not progress:
             return None
+    if conditions is not None:
+        conditions.extend(found)
     return sympy.Matrix([simplify_bounded(solution[s]) for s in states])
 
 
@@ -301,23 +430,45 @@ def _round_trips(candidate, z, z_value, x_value):
     return abs(value.imag) < 1e-20 and abs(value.real - float(x_value)) < 1e-15 * (1 + abs(float(x_value)))
 
 
-def _samples_of_region(plant, count=5, seed=1):
-    """Seeded points of X (its box, or the box of the H-data's vertices of the unit cube)."""
+def region_samples(plant, count=5, seed=1):
+    """Seeded exact points of the plant's X: the first is the centre (the origin for an H-polytope).
+
+    A box gives its centre and ``count`` points at coordinates ``lower + t (upper - lower)`` with
+    ``t`` drawn from ``{0.1, 0.101, ..., 0.9}``.  An H-polytope gives the origin (which it
+    contains, as the loader checks) and those of ``count`` perturbations of it, each coordinate
+    in ``[-0.01, 0.01]``, that satisfy its inequalities exactly; there may be fewer than
+    ``count + 1`` points.  For decisions that sampling may make (choosing a branch, a witness
+    of a difference), never for proofs.
+    """
     spec = plant.sets["X"]
     rng = random.Random(seed)
     if hasattr(spec, "lower"):
         lo, hi = spec.lower, spec.upper
         pts = [tuple((l + h) / 2 for l, h in zip(lo, hi))]
         for _ in range(count):
-            pts.append(tuple(l + (h - l) * sympy.Rational(rng.randint(1, 999), 1000) for l, h in zip(lo, hi)))
+            pts.append(tuple(l + (h - l) * sympy.Rational(rng.randint(100, 900), 1000) for l, h in zip(lo, hi)))
         return pts
-    # H-polytope: the origin is inside (checked at load) and small perturbations of it.
-    n = plant.n
-    return [tuple(sympy.Rational(rng.randint(-10, 10), 1000) for _ in range(n)) for _ in range(count)]
+    pts = [tuple(sympy.Integer(0) for _ in range(plant.n))]
+    for _ in range(count):
+        p = tuple(sympy.Rational(rng.randint(-10, 10), 1000) for _ in range(plant.n))
+        if all(_exactly_le(sum((a * c for a, c in zip(row, p)), sympy.Integer(0)), b) for row, b in zip(spec.A, spec.b)):
+            pts.append(p)
+    return pts
+
+
+def _exactly_le(lhs, rhs):
+    try:
+        return bool(sympy.Le(lhs, rhs))
+    except TypeError:          # undecidable comparison: treat the point as outside
+        return False
 
 
 def linearize(plant):
-    """Feedback linearize a :class:`~verifiedrmpc.plant.Plant` (DESIGN §2).
+    """Feedback linearize a :class:`~verifiedrmpc.plant.Plant`.
+
+    Vector relative degree, ``T``, ``M``, the Hessians, ``b``, ``R``, ``u(x, v)``, a closed-form
+    ``T^-1`` with its branch conditions where the triangular structure allows, and the exact
+    ``A``, ``B`` (Isidori 1995, sections 4.1 and 5.1).
 
     Returns
     -------
@@ -327,8 +478,18 @@ def linearize(plant):
     ------
     LinearizationError
         Zero dynamics (relative degrees summing to less than ``n``), a decoupling matrix that is
-        identically singular, or an output that does not depend on the state.
+        identically singular, or an output that does not depend on the state; the message
+        starts with the plant's file (``plant.source``).
     """
+    try:
+        return _linearize(plant)
+    except LinearizationError as exc:
+        if exc.source is not None:
+            raise
+        raise LinearizationError(exc.reason, source=plant.source or plant.name) from None
+
+
+def _linearize(plant):
     states = tuple(plant.states)
     f, G, h = plant.f, plant.G, plant.h
     n, m = len(states), G.shape[1]
@@ -351,11 +512,12 @@ def linearize(plant):
     hessians = tuple(sympy.hessian(T[i], states) for i in range(n))
     A_c, B_c = brunovsky_matrices(rho)
     A, B = discretize_brunovsky(A_c, B_c, plant.tau)
-    samples = _samples_of_region(plant)
-    T_inv = closed_form_inverse(T, states, z, samples)
+    conditions = []
+    T_inv = closed_form_inverse(T, states, z, region_samples(plant), conditions)
     return Linearization(states=states, inputs=tuple(plant.inputs), v=v, relative_degree=rho,
                          T=T, M=M, hessians=hessians, b=b, R=R, u=u, T_inv=T_inv, z=z,
-                         A_c=A_c, B_c=B_c, A=A, B=B, tau=plant.tau)
+                         A_c=A_c, B_c=B_c, A=A, B=B, tau=plant.tau,
+                         T_inv_conditions=tuple(conditions) if T_inv is not None else ())
 
 
 def _fresh(name, taken):

@@ -9,7 +9,7 @@ import random
 import sympy
 
 from ..errors import LinearizationError
-from .linearization import is_identically_zero, simplify_bounded
+from .linearization import is_identically_zero, region_samples, simplify_bounded
 
 __all__ = ["compare_printed"]
 
@@ -17,9 +17,10 @@ __all__ = ["compare_printed"]
 def compare_printed(plant, lin, seed=0):
     """Compare ``plant.printed`` with ``lin``; returns a list of dicts.
 
-    Each dict: ``quantity`` (``"T[4]"``), ``status`` (``agrees | differs | undecided``),
-    ``printed``, ``derived``, ``difference`` (strings), and for ``differs`` a ``witness``:
-    a point of X (and v) with both values to 15 digits.
+    Each dict: ``quantity`` (``"T[4]"``, ``"R[1,1]"``: positions count from 1; vectors ``T``,
+    ``b``, ``u`` have one index, the matrix ``R`` two), ``status``
+    (``agrees | differs | undecided``), ``printed``, ``derived``, ``difference`` (strings), and
+    for ``differs`` a ``witness``: a point of X (and v) with both values to 15 digits.
     """
     derived = {"T": lin.T, "b": lin.b, "R": lin.R, "u": lin.u}
     placeholder = {sympy.Symbol(f"v{i + 1}", real=True): lin.v[i] for i in range(lin.m)}
@@ -32,7 +33,7 @@ def compare_printed(plant, lin, seed=0):
         D = derived[key]
         for idx in range(P.rows * P.cols):
             r, c = divmod(idx, P.cols)
-            label = f"{key}[{r + 1}]" if P.cols == 1 else f"{key}[{r + 1},{c + 1}]"
+            label = f"{key}[{r + 1},{c + 1}]" if key == "R" else f"{key}[{r + 1}]"
             diff = simplify_bounded(P[r, c] - D[r, c])
             entry = {"quantity": label, "printed": str(P[r, c]), "derived": str(D[r, c]),
                      "difference": str(diff)}
@@ -48,15 +49,11 @@ def compare_printed(plant, lin, seed=0):
 
 
 def _witness(printed, derived, plant, lin, seed, with_v):
-    """A point of X (v in [-1, 1]) where the two differ most among a few seeded samples."""
-    X = plant.sets["X"]
+    """A point of X (v in [-1, 1]) where the two differ most among a few seeded samples
+    (:func:`~verifiedrmpc.symbolic.linearization.region_samples`)."""
     rng = random.Random(seed)
     best = None
-    for _ in range(8):
-        if hasattr(X, "lower"):
-            point = [lo + (hi - lo) * sympy.Rational(rng.randint(100, 900), 1000) for lo, hi in zip(X.lower, X.upper)]
-        else:
-            point = [sympy.Rational(rng.randint(-100, 100), 1000) for _ in lin.states]
+    for point in region_samples(plant, count=8, seed=seed):
         subs = dict(zip(lin.states, point))
         subs.update({v: sympy.Rational(rng.randint(-1000, 1000), 1000) for v in lin.v})
         p_val = printed.evalf(15, subs=subs)
