@@ -1,12 +1,19 @@
-"""Command line: ``verifiedrmpc plants | derive`` (DESIGN §5).
+"""Command line: ``verifiedrmpc plants | derive``, ``verifiedrmpc --version``.
 
 Exit status: 0 success, 1 certificate refused, 2 bad input or usage, always with one line on
 standard error and never a traceback (set ``VERIFIEDRMPC_DEBUG=1`` to see one for internal
-errors).
+errors).  ``verifiedrmpc`` without a command prints the help on standard output and the
+one-line error "no command given" on standard error, and exits with 2 (a command is required).
+
+Positions count from 1 everywhere: ``f[2]`` in the output of ``derive`` is the same entry as
+``dynamics.f[2]`` in a plant-file error, and the labels of the printed-formula comparison and of
+the JSON (``T[4]``, ``R[1,1]``) count the same way.  Vectors (``f``, ``h``, ``T``, ``b``,
+``u``, ``x``) have one index, matrices (``G``, ``M``, ``R``) two, ``[row,column]``.
 """
 
 import argparse
 import json
+import math
 import os
 import sys
 
@@ -26,42 +33,79 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{self.prog}: {message}")
 
 
+def _version():
+    from . import __version__
+    return __version__
+
+
 def _parser():
-    p = _Parser(prog="verifiedrmpc", description="Verified robust MPC through feedback linearization.")
-    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    p = _Parser(prog="verifiedrmpc", description="Verified robust MPC through feedback linearization.",
+                epilog="Exit status: 0 success, 1 certificate refused, 2 bad input or usage (also when no "
+                       "command is given). Positions in messages and output count from 1.")
+    p.add_argument("--version", action="version", version=f"verifiedrmpc {_version()}")
+    sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     sub.add_parser("plants", help="list the embedded plants")
-    d = sub.add_parser("derive", help="print the derived feedback linearization of a plant")
+    d = sub.add_parser("derive", help="print the derived feedback linearization of a plant and check it on X + E")
     d.add_argument("plant", help="embedded plant name or path to a TOML plant file")
     d.add_argument("--json", metavar="FILE", help="also write the derivation as JSON")
     return p
 
 
+def _vector_lines(name, v, indent="  "):
+    return [f"{indent}{name}[{i + 1}] = {e}" for i, e in enumerate(v)]
+
+
 def _matrix_lines(name, M, indent="  "):
-    rows = [[str(e) for e in M.row(i)] for i in range(M.rows)]
-    if M.cols == 1:
-        return [f"{indent}{name}[{i + 1}] = {r[0]}" for i, r in enumerate(rows)]
-    return [f"{indent}{name}[{i + 1},{j + 1}] = {e}" for i, r in enumerate(rows) for j, e in enumerate(r)]
+    return [f"{indent}{name}[{i + 1},{j + 1}] = {M[i, j]}" for i in range(M.rows) for j in range(M.cols)]
 
 
-def derivation_report(plant, lin, comparison=()):
-    """Readable text of the derivation (list of lines), with the printed-formula comparison."""
+_CHECK_TITLES = (
+    ("R_nonsingular", "R(x) nonsingular"),
+    ("M_regular", "M(x) regular (T injective)"),
+    ("T_inv_branch", "T^-1(T(x)) = x"),
+    ("equilibrium", "T(0) = 0, f(0) = 0"),
+)
+
+
+def _check_lines(checks):
+    box = checks.get("box")
+    if box is None:
+        head = f"checks (interval arithmetic; no box: {checks.get('box_error', 'unknown')}):"
+    else:
+        sides = " x ".join(f"[{lo:.6g}, {hi:.6g}]" for lo, hi in zip(box["lower"], box["upper"]))
+        head = f"checks on the box {box['sets']} = {sides} (interval arithmetic, outward rounding):"
+    lines = [head]
+    for key, title in _CHECK_TITLES:
+        c = checks[key]
+        status = c["status"].upper() if c["status"] == "fail" else c["status"].replace("_", " ")
+        lines.append(f"  {title}: {status}: {c['detail']}")
+    lines.append("  (informational: derive succeeds whatever these say; the certificate rests on its own checks)")
+    return lines
+
+
+def derivation_report(plant, lin, comparison=(), checks=None):
+    """Readable text of the derivation (list of lines), with the printed-formula comparison and,
+    when given, the results of :func:`verifiedrmpc.reach.regularity.regularity_checks`."""
     lines = [f"plant: {plant.name}", f"  {plant.description}" if plant.description else None,
              f"states: {', '.join(plant.state_names)}   inputs: {', '.join(plant.input_names)}",
              "dynamics: x' = f(x) + G(x) u,  y = h(x)"]
-    lines += _matrix_lines("f", plant.f) + _matrix_lines("G", plant.G) + _matrix_lines("h", plant.h)
+    lines += _vector_lines("f", plant.f) + _matrix_lines("G", plant.G) + _vector_lines("h", plant.h)
     lines += [f"relative degree: {lin.relative_degree} (sum {sum(lin.relative_degree)} = n = {lin.n})",
               "T(x) (z = T(x)):"]
-    lines += _matrix_lines("T", lin.T)
+    lines += _vector_lines("T", lin.T)
     lines += ["M(x) = dT/dx:"] + _matrix_lines("M", lin.M)
     lines.append("Hessians d2T_i/dx2 (non-zero entries):")
     for i, H in enumerate(lin.hessians):
         nz = [f"({r + 1},{c + 1}) {H[r, c]}" for r in range(H.rows) for c in range(r, H.cols) if H[r, c] != 0]
         lines.append(f"  T{i + 1}: " + ("; ".join(nz) if nz else "0"))
-    lines += ["b(x) (the paper's alpha; y^(rho) = b + R u):"] + _matrix_lines("b", lin.b)
+    lines += ["b(x) (the paper's alpha; y^(rho) = b + R u):"] + _vector_lines("b", lin.b)
     lines += ["R(x) (decoupling matrix, the paper's beta):"] + _matrix_lines("R", lin.R)
-    lines += [f"u(x, v) = R(x)^-1 (v - b(x)), v = ({', '.join(map(str, lin.v))}):"] + _matrix_lines("u", lin.u)
+    lines += [f"u(x, v) = R(x)^-1 (v - b(x)), v = ({', '.join(map(str, lin.v))}):"] + _vector_lines("u", lin.u)
     if lin.T_inv is not None:
-        lines += [f"T^-1(z) (closed form, z = ({', '.join(map(str, lin.z))})):"] + _matrix_lines("x", lin.T_inv)
+        lines += [f"T^-1(z) (closed form, z = ({', '.join(map(str, lin.z))})):"] + _vector_lines("x", lin.T_inv)
+        if lin.T_inv_conditions:
+            lines.append("  branch conditions (T^-1(T(x)) = x where they hold):")
+            lines += [f"    {c}" for c in lin.T_inv_conditions]
     else:
         lines.append("T^-1: no closed form (enclosed numerically where needed)")
     lines += [f"A = exp(A_c tau), tau = {lin.tau}:"] + ["  " + str(list(map(str, lin.A.row(i)))) for i in range(lin.A.rows)]
@@ -79,6 +123,8 @@ def derivation_report(plant, lin, comparison=()):
                 lines.append(f"  {c['quantity']}: DIFFERS, the derivation wins: printed {c['printed']}, "
                              f"derived {c['derived']}, printed - derived = {c['difference']}; "
                              f"at {point}: printed {w['printed_value']}, derived {w['derived_value']}")
+    if checks is not None:
+        lines += _check_lines(checks)
     return [ln for ln in lines if ln is not None]
 
 
@@ -86,9 +132,9 @@ def _strings(M):
     return [[str(e) for e in M.row(i)] for i in range(M.rows)]
 
 
-def derivation_json(plant, lin, comparison=()):
-    """The derivation as a JSON-ready dict (expressions as strings)."""
-    return {
+def derivation_json(plant, lin, comparison=(), checks=None):
+    """The derivation as a JSON-ready dict (expressions as strings; labels count from 1)."""
+    out = {
         "printed_comparison": list(comparison),
         "plant": plant.name,
         "states": list(plant.state_names),
@@ -106,18 +152,51 @@ def derivation_json(plant, lin, comparison=()):
         "R": _strings(lin.R),
         "u": [str(e) for e in lin.u],
         "T_inv": None if lin.T_inv is None else [str(e) for e in lin.T_inv],
+        "T_inv_conditions": [{"expression": str(c.expression), "kind": c.kind,
+                              "lower": None if c.kind == "nonzero" else str(c.lower),
+                              "upper": None if c.kind == "nonzero" else str(c.upper), "step": c.step}
+                             for c in lin.T_inv_conditions],
         "tau": str(lin.tau),
         "A": _strings(lin.A),
         "B": _strings(lin.B),
         "A_float": [[float(e) for e in lin.A.row(i)] for i in range(lin.A.rows)],
         "B_float": [[float(e) for e in lin.B.row(i)] for i in range(lin.B.rows)],
+        "constraints": plant.constraints,
     }
+    if checks is not None:
+        out["checks"] = checks
+    return out
+
+
+def _check_output_path(path):
+    """Refuse an output file that cannot be written, before any work is done."""
+    target = os.path.abspath(path)
+    parent = os.path.dirname(target) or "."
+    if os.path.isdir(target):
+        raise UsageError(f"cannot write {path}: it is a directory")
+    if not os.path.isdir(parent):
+        raise UsageError(f"cannot write {path}: no such directory {parent}")
+    if os.path.exists(target) and not os.access(target, os.W_OK):
+        raise UsageError(f"cannot write {path}: permission denied")
+    if not os.path.exists(target) and not os.access(parent, os.W_OK | os.X_OK):
+        raise UsageError(f"cannot write {path}: permission denied on {parent}")
+
+
+def _finite_json(value):
+    """``value`` with non-finite floats written as strings (``"inf"``), so the file is valid JSON."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return repr(value)
+    if isinstance(value, dict):
+        return {k: _finite_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_finite_json(v) for v in value]
+    return value
 
 
 def _write_json(path, data):
     try:
         with open(path, "w", encoding="utf-8") as fh:
-            json.dump(data, fh, indent=2)
+            json.dump(_finite_json(data), fh, indent=2, allow_nan=False)
             fh.write("\n")
     except OSError as exc:
         raise UsageError(f"cannot write {path}: {exc.strerror}") from None
@@ -131,15 +210,18 @@ def _cmd_plants(args, out):
 
 
 def _cmd_derive(args, out):
+    if args.json:
+        _check_output_path(args.json)
     from .plant import load_plant
-    from .symbolic import linearize
-    from .symbolic import compare_printed
+    from .reach.regularity import regularity_checks
+    from .symbolic import compare_printed, linearize
     plant = load_plant(args.plant)
     lin = linearize(plant)
     comparison = compare_printed(plant, lin)
-    print("\n".join(derivation_report(plant, lin, comparison)), file=out)
+    checks = regularity_checks(plant, lin)
+    print("\n".join(derivation_report(plant, lin, comparison, checks)), file=out)
     if args.json:
-        _write_json(args.json, derivation_json(plant, lin, comparison))
+        _write_json(args.json, derivation_json(plant, lin, comparison, checks))
     return EXIT_OK
 
 
@@ -150,7 +232,11 @@ def main(argv=None, out=None):
     """Run the command line; returns the exit status."""
     out = out or sys.stdout
     try:
-        args = _parser().parse_args(argv)
+        parser = _parser()
+        args = parser.parse_args(argv)
+        if args.command is None:
+            parser.print_help(out)
+            raise UsageError(f"no command given (expected one of {', '.join(COMMANDS)}; see the help above)")
         return COMMANDS[args.command](args, out)
     except UsageError as exc:
         print(f"verifiedrmpc: error: {exc}".replace("verifiedrmpc: error: verifiedrmpc", "verifiedrmpc"), file=sys.stderr)
@@ -158,6 +244,8 @@ def main(argv=None, out=None):
     except VerifiedRMPCError as exc:
         print(f"verifiedrmpc: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
+    except SystemExit as exc:                 # --help, --version
+        return exc.code if isinstance(exc.code, int) else EXIT_OK
     except KeyboardInterrupt:
         print("verifiedrmpc: interrupted", file=sys.stderr)
         return 130

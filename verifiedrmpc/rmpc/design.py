@@ -1,6 +1,6 @@
-"""Offline design pieces of DESIGN §2 that are plain linear algebra: the LQR gain K, the terminal
-weight Q_f, the transition matrices L_i, and the extended-state system (Phi, D_N) of the
-terminal set (eqs. 10, 11).
+"""Offline design pieces that are plain linear algebra: the LQR gain K, the terminal weight Q_f,
+the transition matrices L_i (eq. 8), and the extended-state system (Phi, D_N) of the terminal
+set (eqs. 10, 11).
 """
 
 from dataclasses import dataclass
@@ -50,13 +50,18 @@ def transition_matrices(A, B, K, N):
 
 def extended_state_matrices(A, B, K, N):
     """``Phi = [[A+BK, 0], [K, 0]]`` and ``D_N = [L_N; K L_{N-1}]`` of the extended state
-    ``p = (z, v_prev)`` (DESIGN §2, terminal set; paper eqs. 10, 11).  ``D_N = Phi^N [I; 0]``."""
+    ``p = (z, v_prev)`` of the terminal set (paper eqs. 10, 11).  ``D_N = Phi^N [I; 0]``."""
     if N < 1:
         raise DimensionError(f"extended_state_matrices: expected N >= 1, got {N}")
     A = as_matrix(A, "A")
     K = as_matrix(K, "K", cols=A.shape[0])
-    n, m = A.shape[0], K.shape[0]
-    L = transition_matrices(A, B, K, N)
+    return _extended_from(transition_matrices(A, B, K, N), K)
+
+
+def _extended_from(L, K):
+    """``(Phi, D_N)`` from the transition matrices ``L_0 .. L_N`` and the gain ``K``."""
+    n, m = L[0].shape[0], K.shape[0]
+    N = len(L) - 1
     Phi = np.block([[L[1], np.zeros((n, m))], [K, np.zeros((m, m))]])
     D_N = np.vstack([L[N], K @ L[N - 1]])
     return Phi, D_N
@@ -80,13 +85,15 @@ class LinearDesign:
 def linear_design(lin, Q, R, N, K=None):
     """The :class:`LinearDesign` of a :class:`~verifiedrmpc.symbolic.Linearization`.
 
-    ``K`` is the LQR gain for ``(A, B, Q, R)`` unless given (DESIGN §2, Controller).
+    ``K`` is the discrete LQR gain for ``(A, B, Q, R)`` unless given.
     """
+    if N < 1:
+        raise DimensionError(f"linear_design: expected N >= 1, got {N}")
     A = np.array(lin.A.tolist(), dtype=float)
     B = np.array(lin.B.tolist(), dtype=float)
     Q = as_matrix(Q, "Q", rows=A.shape[0], cols=A.shape[0])
     R = as_matrix(R, "R", rows=B.shape[1], cols=B.shape[1])
     K = lqr_gain(A, B, Q, R) if K is None else as_matrix(K, "K", rows=B.shape[1], cols=A.shape[0])
-    Phi, D_N = extended_state_matrices(A, B, K, N)
-    return LinearDesign(A=A, B=B, K=K, Q_f=terminal_weight(A, B, K, Q, R),
-                        L=transition_matrices(A, B, K, N), Phi=Phi, D_N=D_N, N=N)
+    L = transition_matrices(A, B, K, N)
+    Phi, D_N = _extended_from(L, K)
+    return LinearDesign(A=A, B=B, K=K, Q_f=terminal_weight(A, B, K, Q, R), L=L, Phi=Phi, D_N=D_N, N=N)

@@ -419,7 +419,14 @@ def closed_form_inverse(T, states, z, samples, conditions=None):
             return None
     if conditions is not None:
         conditions.extend(found)
-    return sympy.Matrix([simplify_bounded(solution[s]) for s in states])
+    return sympy.Matrix([_simplify_real(solution[s]) for s in states])
+
+
+def _simplify_real(expr):
+    """:func:`simplify_bounded`, unless it introduces a ``Piecewise`` (SymPy rewrites the real cube
+    root ``sign(z)*Abs(z)**(1/3)`` as one with a complex intermediate ``z**(2/3)``)."""
+    out = simplify_bounded(expr)
+    return expr if out.has(sympy.Piecewise) and not expr.has(sympy.Piecewise) else out
 
 
 def _round_trips(candidate, z, z_value, x_value):
