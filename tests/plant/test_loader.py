@@ -213,3 +213,24 @@ def test_h_polytope_sets_are_accepted():
     plant = plant_from_text(text)
     assert plant.sets["U"].b == (2, 2)
     assert isinstance(plant.sets["X"], BoxSpec)
+
+
+def test_constraint_semantics_default_and_sampled():
+    assert plant_from_text(VALID_PLANT).constraints == "continuous"
+    assert vr.load_plant("manipulator").constraints == "continuous"
+    text = _sub('R = "identity"', 'R = "identity"\nconstraints = "sampled"')
+    assert plant_from_text(text).constraints == "sampled"
+
+
+def test_disturbance_box_is_accepted_and_stored_exactly():
+    text = _sub('W = "auto"', 'W = "auto"\nD = { lower = [-0.001, 0], upper = [0.001, "pi/1000"] }')
+    D = plant_from_text(text).sets["D"]
+    assert isinstance(D, BoxSpec)
+    assert D.lower == (-sympy.Rational(1, 1000), 0) and D.upper == (sympy.Rational(1, 1000), sympy.pi / 1000)
+
+
+def test_expression_errors_are_package_errors():
+    assert issubclass(vr.ExpressionError, vr.VerifiedRMPCError) and issubclass(vr.ExpressionError, ValueError)
+    from verifiedrmpc.plant import parse_expression
+    with pytest.raises(vr.VerifiedRMPCError, match=r"operator \^ is not allowed \(powers are written \*\*"):
+        parse_expression("x1^3", {"x1": sympy.Symbol("x1")})

@@ -55,3 +55,15 @@ def test_linear_design_bundles_the_pieces(manipulator_AB):
     assert len(d.L) == 11 and d.Phi.shape == (5, 5)
     fixed = linear_design(lin, np.eye(4), np.eye(1), 10, K=d.K * 0.5)
     np.testing.assert_allclose(fixed.K, d.K * 0.5)
+
+
+def test_linear_design_pieces_agree_with_the_separate_functions(manipulator_AB):
+    lin = vr.linearize(vr.load_plant("manipulator"))
+    d = linear_design(lin, np.eye(4), np.eye(1), 6)
+    L = transition_matrices(d.A, d.B, d.K, 6)
+    Phi, D_N = extended_state_matrices(d.A, d.B, d.K, 6)
+    assert len(d.L) == 7 and all(np.array_equal(a, b) for a, b in zip(d.L, L))
+    np.testing.assert_array_equal(d.Phi, Phi)
+    np.testing.assert_array_equal(d.D_N, D_N)
+    with pytest.raises(DimensionError, match="N >= 1"):
+        linear_design(lin, np.eye(4), np.eye(1), 0)

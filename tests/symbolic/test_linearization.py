@@ -164,3 +164,36 @@ def test_deeply_nested_dynamics_derive_without_blowing_up():
     lin = vr.linearize(plant_from_text(text))
     assert lin.relative_degree == (2,)
     assert lin.T_inv is None
+
+
+def test_quadratic_component_gets_the_quadratic_formula_and_its_branch_condition():
+    """y = x1 + x1**2 on X = [-0.4, 0.4]: the root (-1 + sqrt(1 + 4 z1)) / 2 round-trips where
+    2 x1 + 1 >= 0, which is recorded; the regularity check passes on X and fails beyond -1/2."""
+    from verifiedrmpc.reach.regularity import inverse_branch_check
+    text = (VALID_PLANT.replace('f = ["sin(x2)", "-a*x1**2"]', 'f = ["x2", "0"]')
+            .replace('output = ["x1"]', 'output = ["x1 + x1**2"]')
+            .replace('X = { lower = ["-pi/2", "-pi/3"], upper = ["pi/2", "pi/3"] }',
+                     'X = { lower = [-0.4, -1], upper = [0.4, 1] }'))
+    lin = vr.linearize(plant_from_text(text))
+    x1 = lin.states[0]
+    assert sympy.simplify(lin.T_inv[0] - (sympy.sqrt(4 * lin.z[0] + 1) - 1) / 2) == 0
+    assert [(sympy.expand(c.expression), c.kind, c.lower, c.upper) for c in lin.T_inv_conditions
+            if c.kind == "closed"] == [(2 * x1 + 1, "closed", 0, sympy.oo)]
+    assert inverse_branch_check(lin, ([-0.4, -1.0], [0.4, 1.0]))["status"] == "pass"
+    result = inverse_branch_check(lin, ([-0.8, -1.0], [0.4, 1.0]))
+    assert result["status"] == "fail" and result["witness"]["points"][0]["x1"] < -0.5
+
+
+def test_region_samples_lie_in_x():
+    from verifiedrmpc.symbolic import region_samples
+    plant = vr.load_plant("manipulator")
+    points = region_samples(plant, count=20, seed=3)
+    assert len(points) == 21 and points[0] == (0, 0, 0, 0)
+    X = plant.sets["X"]
+    assert all(lo <= c <= hi for p in points for c, lo, hi in zip(p, X.lower, X.upper))
+    text = VALID_PLANT.replace('X = { lower = ["-pi/2", "-pi/3"], upper = ["pi/2", "pi/3"] }',
+                               'X = { A = [[1, 1], [-1, 0], [0, -1]], b = [0.005, 1, 1] }')
+    H = plant_from_text(text).sets["X"]
+    points = region_samples(plant_from_text(text), count=40, seed=0)
+    assert 1 < len(points) < 41 and points[0] == (0, 0)
+    assert all(sum(a * c for a, c in zip(row, p)) <= b for p in points for row, b in zip(H.A, H.b))
