@@ -162,14 +162,15 @@ def test_decoupling_undefined_somewhere_is_never_a_pass():
 
 
 def test_domain_error_of_the_evaluator_is_inconclusive_naming_the_expression(monkeypatch):
-    def refuse(self, lo, hi, backend="fast", form="both"):
+    def refuse(*args, **kwargs):
         raise DomainError("sqrt of a possibly negative argument", expression="sqrt(x1)")
     monkeypatch.setattr(vr.IntervalFunction, "evaluate", refuse)
+    monkeypatch.setattr(vr.intervals, "bound_range", refuse)
     lin = vr.linearize(vr.load_plant("example2d"))
     box = ([-1.0, -1.0], [1.0, 1.0])
     for check in (decoupling_regularity, jacobian_regularity, inverse_branch_check):
-        result = check(lin, box)
-        assert result["status"] == "inconclusive" and "(sqrt(x1))" in result["detail"]
+        result = check(lin, box, budget=16)
+        assert result["status"] == "inconclusive" and "(sqrt(x1))" in result["detail"], result["detail"]
 
 
 # ----------------------------------------------------------------------------- M: fail and inconclusive

@@ -46,8 +46,9 @@ from fractions import Fraction
 import numpy as np
 import sympy
 
+from .. import intervals
 from ..errors import DimensionError, DomainError, IntervalError, SetError
-from ..intervals import bound_range, interval_function
+from ..intervals import interval_function
 from ..intervals.rounding import down_array, up_array
 from ..plant.model import BoxSpec
 from ..sets import rigor
@@ -208,7 +209,9 @@ class _Enclosure:
     """One compiled evaluator for some expressions and the continuity guards of ``guarded``.
 
     ``evaluate(lo, hi)`` on ``(k, n)`` corners returns the enclosures of the expressions
-    (``(k, p)`` arrays) and, per piece, the index of the first guard not verified (-1: all hold).
+    (``(k, p)`` arrays) and, per piece, the index of the first guard not verified (-1: all hold;
+    ``domain_index``: the evaluator raised :class:`DomainError` on that piece, whose enclosures
+    are then the whole line).
     """
 
     def __init__(self, exprs, states, backend, guarded=None):
@@ -221,24 +224,46 @@ class _Enclosure:
         self.states = tuple(states)
         self.backend = backend
         entries = exprs + [g[0] for g in guards]
+        self.size = len(entries)
         self.fn = interval_function(sympy.Matrix(entries), self.states) if entries else None
+        self.domain_index = len(guards)
+        self.domain_error = None
 
     def evaluate(self, lo, hi):
         lo = np.atleast_2d(lo)
         hi = np.atleast_2d(hi)
+        k = lo.shape[0]
         if self.fn is None:
-            empty = np.zeros((lo.shape[0], 0))
-            return empty, empty, np.full(lo.shape[0], -1)
-        a, b = self.fn.evaluate(lo, hi, backend=self.backend)
-        a = np.asarray(a, dtype=float).reshape(lo.shape[0], -1)
-        b = np.asarray(b, dtype=float).reshape(lo.shape[0], -1)
+            empty = np.zeros((k, 0))
+            return empty, empty, np.full(k, -1)
+        try:
+            a, b = self._run(lo, hi)
+        except DomainError as exc:
+            if k == 1:
+                return self._domain_failure(exc, 1)
+            parts = [self.evaluate(lo[i:i + 1], hi[i:i + 1]) for i in range(k)]
+            return tuple(np.concatenate([part[j] for part in parts]) for j in range(3))
         return a[:, :self.p], b[:, :self.p], self._first_failed(a[:, self.p:], b[:, self.p:])
 
+    def _run(self, lo, hi):
+        a, b = self.fn.evaluate(lo, hi, backend=self.backend)
+        return (np.asarray(a, dtype=float).reshape(lo.shape[0], -1),
+                np.asarray(b, dtype=float).reshape(lo.shape[0], -1))
+
+    def _domain_failure(self, exc, k):
+        if self.domain_error is None:
+            self.domain_error = _domain_detail(exc)
+        whole = np.full((k, self.p), math.inf)
+        return -whole, whole, np.full(k, self.domain_index)
+
     def evaluate_range(self, lo, hi, budget):
-        """Hull of enclosures over a bisection of one box (:func:`bound_range`)."""
+        """Hull of enclosures over a bisection of one box (:func:`~verifiedrmpc.intervals.bound_range`)."""
         if self.fn is None:
             return self.evaluate(lo, hi)
-        a, b, _ = bound_range(self.fn, lo, hi, tol=0.0, budget=max(2, budget), backend=self.backend)
+        try:
+            a, b, _ = intervals.bound_range(self.fn, lo, hi, tol=0.0, budget=max(2, budget), backend=self.backend)
+        except DomainError as exc:
+            return self._domain_failure(exc, 1)
         a = np.asarray(a, dtype=float).reshape(1, -1)
         b = np.asarray(b, dtype=float).reshape(1, -1)
         return a[:, :self.p], b[:, :self.p], self._first_failed(a[:, self.p:], b[:, self.p:])
@@ -252,6 +277,8 @@ class _Enclosure:
         return failed
 
     def guard_text(self, j):
+        if j == self.domain_index:
+            return self.domain_error or "the interval evaluator reported a domain error"
         expr, kind, why = self.guards[j]
         return f"{why} ({_text(expr, 60)} {_GUARD_TEXT[kind]} not verified)"
 
@@ -542,8 +569,9 @@ def decoupling_regularity(lin, box, backend="fast", budget=DEFAULT_BUDGET):
                 hi = max(float(d[3][0]) for d in decided)
                 return _result("pass", f"{what} is {'positive' if sign > 0 else 'negative'} on the box: "
                                        f"enclosure {_interval_text(lo, hi)} ({_pieces(pieces)} evaluated)", sign=sign)
-            return _result("pass", f"{what} is nonsingular on the box: the interval matrix R(piece) is regular "
-                                   f"on each of {_pieces(len(decided))} ({pieces} evaluated)", sign=None)
+            where = ("the interval matrix R(box) is regular" if len(decided) == 1 else
+                     f"the interval matrix R(piece) is regular on each of {len(decided)} pieces ({pieces} evaluated)")
+            return _result("pass", f"{what} is nonsingular on the box: {where}", sign=None)
         witness = _singularity_witness(enc, lin.states, lin.R, decided, undecided, "R")
     except DomainError as exc:
         return _result("inconclusive", f"{what}: {_domain_detail(exc)}", sign=None)
