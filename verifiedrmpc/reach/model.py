@@ -211,6 +211,11 @@ class CompiledPlant:
         return self._ev(self.lin.T, self.states)
 
     @cached_property
+    def T_inv(self):
+        """The closed-form ``T^-1(z)`` over the z symbols (``None`` without a closed form)."""
+        return None if self.lin.T_inv is None else self._ev(self.lin.T_inv, tuple(self.lin.z))
+
+    @cached_property
     def M(self):
         return self._ev(self.lin.M, self.states)
 
@@ -287,20 +292,39 @@ class CompiledPlant:
     def kernel_integral(self, h, a, b, with_inputs=True):
         """Exact ``int_a^b e^{A_c (h - s)} ds`` (times ``B_c`` when ``with_inputs``), as Fractions.
 
-        Entries are integrals of ``(h - s)^r / r!`` over ``[a, b]``, all non-negative: the
-        kernel of the z-space integral is entrywise non-negative, which is what makes the
-        componentwise bound of a time-varying integrand sound.
+        ``e^{A_c t} = sum_k A_c^k t^k / k!`` (``A_c`` nilpotent), and
+        ``int_a^b (h - s)^k / k! ds = ((h - a)^{k+1} - (h - b)^{k+1}) / (k+1)!``.  Every entry is
+        non-negative (the chain's powers are 0/1 matrices and ``a <= b <= h``): this is what
+        makes the componentwise bound of a time-varying integrand sound.
         """
-        s = sympy.Symbol("s", real=True)
-        hs = sympy.Rational(h.numerator, h.denominator)
-        K = self.exp_Ac(hs - s)
-        if with_inputs:
-            K = K * self.lin.B_c
-        lo = sympy.Rational(a.numerator, a.denominator)
-        hi = sympy.Rational(b.numerator, b.denominator)
-        out = K.applyfunc(lambda e: sympy.integrate(e, (s, lo, hi)))
-        return [[Fraction(int(sympy.Rational(v).p), int(sympy.Rational(v).q)) for v in out.row(i)]
-                for i in range(out.rows)]
+        powers = self._ac_powers()
+        n = self.n
+        cols = self.m if with_inputs else n
+        out = [[Fraction(0)] * cols for _ in range(n)]
+        for k, (P, PB) in enumerate(powers):
+            w = (Fraction(h - a) ** (k + 1) - Fraction(h - b) ** (k + 1)) / math.factorial(k + 1)
+            M = PB if with_inputs else P
+            for i in range(n):
+                for j in range(cols):
+                    if M[i][j]:
+                        out[i][j] += M[i][j] * w
+        return out
+
+    def _ac_powers(self):
+        """``[(A_c^k, A_c^k B_c)]`` for ``k = 0, 1, …`` until ``A_c^k = 0`` (exact Fractions)."""
+        cache = self.__dict__.get("_powers")
+        if cache is None:
+            n = self.n
+            Ac = [[Fraction(int(v.p), int(v.q)) for v in self.lin.A_c.row(i)] for i in range(n)]
+            Bc = [[Fraction(int(v.p), int(v.q)) for v in self.lin.B_c.row(i)] for i in range(n)]
+            P = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
+            cache = []
+            while any(any(row) for row in P):
+                PB = [[sum(P[i][l] * Bc[l][j] for l in range(n)) for j in range(self.m)] for i in range(n)]
+                cache.append((P, PB))
+                P = [[sum(P[i][l] * Ac[l][j] for l in range(n)) for j in range(n)] for i in range(n)]
+            self.__dict__["_powers"] = cache
+        return cache
 
     def time_enclosure(self, h):
         """Float interval ``[h_lo, h_hi]`` around an exact time (Fraction)."""

@@ -19,7 +19,8 @@ import numpy as np
 
 from ..sets import rigor
 
-__all__ = ["PlanCheck", "nominal_enclosure", "check_plan", "interval_matvec_upper"]
+__all__ = ["PlanCheck", "nominal_enclosure", "check_plan", "interval_matvec_upper",
+           "prediction_matrices", "feasible_plan"]
 
 
 @dataclass(frozen=True)
@@ -107,3 +108,62 @@ def check_plan(data, z_lo, z_hi, v, g_state, v_lo, v_hi, A_P, b_P):
         worst, where = float(s_t[r]), ("terminal", r)
     ok = bool(np.all(slack >= 0) and (N == 0 or np.all(s_in >= 0)) and np.all(s_t >= 0))
     return PlanCheck(ok=ok, min_slack=worst, worst=where)
+
+
+def prediction_matrices(A, B, N):
+    """Float ``Pz`` ((N+2) n × n) and ``Pv`` ((N+2) n × (N+1) m) with
+    ``z̄ = Pz ẑ + Pv v`` stacked for ``j = 0 … N+1`` (``z̄_j = A^j ẑ + Σ_{l<j} A^{j−1−l} B v_l``)."""
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n, m = B.shape
+    Pz = np.zeros(((N + 2) * n, n))
+    Pv = np.zeros(((N + 2) * n, (N + 1) * m))
+    power = np.eye(n)
+    for j in range(N + 2):
+        Pz[j * n:(j + 1) * n] = power
+        power = A @ power
+    for j in range(1, N + 2):
+        for l in range(j):
+            Pv[j * n:(j + 1) * n, l * m:(l + 1) * m] = np.linalg.matrix_power(A, j - 1 - l) @ B
+    return Pz, Pv
+
+
+def _stacked_constraints(Pz, Pv, n, m, N, g_state, v_lo, v_hi, A_P, b_P):
+    """``(Gv, Gz, h)`` with the plan feasible iff ``Gv v + Gz ẑ <= h`` (float, for LPs)."""
+    F = np.vstack([np.eye(n), -np.eye(n)])
+    rows_v, rows_z, rhs = [], [], []
+    for j in range(1, N + 1):
+        rows_v.append(F @ Pv[j * n:(j + 1) * n])
+        rows_z.append(F @ Pz[j * n:(j + 1) * n])
+        rhs.append(g_state[j])
+    E = np.vstack([np.eye(m), -np.eye(m)])
+    for j in range(N):
+        sel = np.zeros((m, (N + 1) * m))
+        sel[:, j * m:(j + 1) * m] = np.eye(m)
+        rows_v.append(E @ sel)
+        rows_z.append(np.zeros((2 * m, n)))
+        rhs.append(np.concatenate([v_hi[j], -v_lo[j]]))
+    last = np.zeros((m, (N + 1) * m))
+    last[:, N * m:] = np.eye(m)
+    Pn_v = np.vstack([Pv[(N + 1) * n:], last])
+    Pn_z = np.vstack([Pz[(N + 1) * n:], np.zeros((m, n))])
+    rows_v.append(A_P @ Pn_v)
+    rows_z.append(A_P @ Pn_z)
+    rhs.append(b_P)
+    return np.vstack(rows_v), np.vstack(rows_z), np.concatenate(rhs)
+
+
+def feasible_plan(A, B, N, z_hat, g_state, v_lo, v_hi, A_P, b_P, margin=0.0):
+    """A float plan ``v`` (N+1, m) meeting the rows tightened by ``margin (1 + |rhs|)`` for the
+    given ``ẑ`` (an LP, HiGHS), or ``None``; the caller proves it with :func:`check_plan`.
+    The j = 0 state row involves no variable and is not part of the LP."""
+    import scipy.optimize
+    n, m = np.asarray(B).shape
+    Pz, Pv = prediction_matrices(A, B, N)
+    Gv, Gz, h = _stacked_constraints(Pz, Pv, n, m, N, g_state, v_lo, v_hi, A_P, b_P)
+    rhs = h - margin * (1.0 + np.abs(h)) - Gz @ np.asarray(z_hat, dtype=float)
+    res = scipy.optimize.linprog(np.zeros(Gv.shape[1]), A_ub=Gv, b_ub=rhs, bounds=[(None, None)] * Gv.shape[1],
+                                 method="highs")
+    if res.status != 0:
+        return None
+    return res.x.reshape(N + 1, m)

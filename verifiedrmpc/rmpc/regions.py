@@ -61,9 +61,18 @@ def set_contains_box(spec, lo, hi):
     return status, None if status == "pass" else (detail.get("row"), detail.get("margin_lower_bound"))
 
 
-def preimage_hull(model, Z, search, tol=1e-7):
+def preimage_hull(model, Z, search, tol=1e-7, closed_form=False, budget=256):
     """Box enclosing ``{x ∈ search : T(x) ∈ Z}`` (T injective on ``search``), or ``None`` with the
-    reason: ``(Box or None, detail)``."""
+    reason: ``(Box or None, detail)``.
+
+    ``closed_form=True`` asserts that the closed-form ``T⁻¹`` is the right branch on ``search``
+    (:func:`verifiedrmpc.reach.regularity.inverse_branch_check` passed there): every preimage in
+    ``search`` is then ``T⁻¹(z)``, enclosed over Z by bisection.  Otherwise Krawczyk branch and
+    bound (:func:`verifiedrmpc.reach.inverse_box`)."""
+    if closed_form and model.T_inv is not None:
+        lo, hi, _ = bound_range(model.T_inv.fn, np.asarray(Z[0], dtype=float), np.asarray(Z[1], dtype=float),
+                                tol=tol, budget=budget, backend=model.backend)
+        return Box(lo.ravel(), hi.ravel()), ""
     out = inverse_box(model, Z, search, tol=tol)
     if out.box is None:
         return None, out.detail or "the preimage could not be enclosed"
@@ -105,9 +114,10 @@ def _witness_outside(model, Z, search, spec, coordinate):
             "violation": float(amount)}
 
 
-def verify_z(model, Z, search, X_spec):
-    """Rigorous ``T⁻¹(Z) ⊆ X`` (within ``search``): ``{status, detail, witness, omega}``."""
-    omega, why = preimage_hull(model, Z, search)
+def verify_z(model, Z, search, X_spec, closed_form=False, tol=1e-7):
+    """Rigorous ``T⁻¹(Z) ⊆ X`` (within ``search``): ``{status, detail, witness, omega}``
+    (``closed_form`` as in :func:`preimage_hull`)."""
+    omega, why = preimage_hull(model, Z, search, tol=tol, closed_form=closed_form)
     if omega is None:
         return {"status": "inconclusive", "detail": f"T^-1(Z) not enclosed: {why}", "witness": None, "omega": None}
     status, worst = set_contains_box(X_spec, list(omega.lower), list(omega.upper))

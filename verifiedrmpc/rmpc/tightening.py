@@ -41,7 +41,8 @@ class TighteningData:
     ``D`` (k, n) lo/hi stack all directions; slices: ``Z`` (N, rZ) state rows ``L_iᵀ F_Z[r]``,
     ``ZA`` (N, rZ) their ``−Aᵀ`` images, ``E`` (rZ,) the Ẽ term ``−F_Z[r]``, ``V`` (N, rV)
     input rows ``(K L_i)ᵀ F_V[r]``, ``VA`` their ``−Aᵀ`` images.  ``l1`` is an upper bound of
-    ``||d||_1`` per direction (for the ε box).
+    ``||d||_1`` per direction (for the ε box).  ``L_lo/L_hi`` enclose ``L_0 … L_N``, ``DN_lo/DN_hi``
+    ``D_N = [L_N; K L_{N−1}]``, ``A_lo/A_hi`` and ``B_lo/B_hi`` the exact ``A`` and ``B``.
     """
 
     N: int
@@ -58,6 +59,8 @@ class TighteningData:
     DN_hi: np.ndarray
     A_lo: np.ndarray
     A_hi: np.ndarray
+    B_lo: np.ndarray
+    B_hi: np.ndarray
 
     def slices(self):
         N, rZ, rV = self.N, self.rZ, self.rV
@@ -90,9 +93,10 @@ def tightening_data(A, B, K, N):
     DN = np.vstack([L[N], fmatmul(Kf, L[N - 1])])
     DN_lo, DN_hi = enclose(DN)
     A_lo, A_hi = enclose(Af)
+    B_lo, B_hi = enclose(Bf)
     return TighteningData(N=N, n=n, m=m, rZ=2 * n, rV=2 * m, D_lo=D_lo, D_hi=D_hi, l1=l1,
                           L_lo=tuple(e[0] for e in L_enc), L_hi=tuple(e[1] for e in L_enc),
-                          DN_lo=DN_lo, DN_hi=DN_hi, A_lo=A_lo, A_hi=A_hi)
+                          DN_lo=DN_lo, DN_hi=DN_hi, A_lo=A_lo, A_hi=A_hi, B_lo=B_lo, B_hi=B_hi)
 
 
 @dataclass(frozen=True)
