@@ -1,0 +1,357 @@
+"""The online step of Algorithm 1: from the estimate ``x̂_k`` to a verified input ``u_k``.
+
+Per step (paper Algorithm 1, with the gaps closed):
+
+1. ``ẑ_k = T(x̂_k)``: the midpoint of a rigorous point enclosure; its error must be at most the
+   fixed ``r̄`` that every Ẽ carries (else the fallback is taken).
+2. The reach chain ``X_{k+j|k}`` (eq. 12), intersected with the box of ``Ω ⊕ E`` and with the
+   previous step's sets of the same times (:mod:`verifiedrmpc.reach.chain`).
+3. ``Ẽ_{k+j|k} = Ẽ(X_{k+j|k} ∩ hull Ω) ⊕ [−r̄, r̄]`` (zonotopes) and their support values in
+   every tightening direction; ``h_{Ŵ_t} = h_W + h_{Ẽ_t} + h_{Ẽ_{t−1}}(−Aᵀ·)``.
+4. **Nesting and capping on support values.**  For every (row, lag, absolute time) the value used
+   is the minimum of the new value, the value used at the previous step for the same time and
+   lag, and the global value (Ŵ_max, Ẽ_max).  Each is a sound upper bound of the support of the
+   same true set, so the minimum is sound; it is non-increasing from k to k+1 (what Theorem 1's
+   shift argument needs: every term at k+1 at most the term at k for the same time) and at most
+   the global value (what the terminal set argument needs, through ``C_p ⊆ Y``).  If the reach
+   chain or an enclosure fails, the previous or the global values are used.
+5. ``V̲_{k+j|k} = V̲(X_{k+j|k})`` with growth: SISO takes the interval hull with the previous
+   step's box of the same time and with ``V_inner_global`` (all lie in the interval ``∩V(x)``);
+   MIMO keeps the previous box unless the hull is verified (a hull of two boxes inside a convex
+   set need not lie in it).  At j = 0 the exact ``V(x̂_k)`` rounded inward is used, grown alike.
+6. The QP (7) against the rows tightened by the solve margin μ; its float plan is then **checked**
+   with outward rounding against the unmargined rows (every state row, the terminal row ``P_f``,
+   the input rows) — the next step's candidate inherits the whole plan — and the applied
+   ``u_k = u(x̂_k, v_{k|k})`` is checked to lie in U with a rounding error below ``ε_u`` (which
+   W_sound carries).
+7. **Fallback**: when the solver fails, is inaccurate or its plan fails the check, the shifted
+   previous plan with disturbance feedback ``v_{k+j|k} = v_{k+j|k−1} + K L_{j−1} ŵ_k`` (and
+   ``K z̄`` appended) — Theorem 1's candidate, feasible whenever the previous plan was — after the
+   same check; at k = 0 the barycentric combination of the verified vertex plans of the
+   initial-feasibility certificate.  No unchecked input is ever returned: if neither passes, the
+   step reports ``no_verified_input`` and ``u`` is ``None``.
+"""
+
+import itertools
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import ReachError, VerifiedRMPCError
+from ..reach.boxes import box_hull, box_intersect
+from ..reach.chain import chain_lists
+from ..reach.error_sets import error_set_lists, zonotope_of
+from ..reach.inputs import inner_input_lists, verify_inner_box
+from ..sets import rigor
+from .plan import check_plan
+from .tightening import error_supports, input_tightening, state_tightening, w_hat_values, w_supports
+
+__all__ = ["Controller", "StepInfo"]
+
+
+@dataclass
+class StepInfo:
+    """What one step did: ``k``, ``z_hat``, ``v`` (applied v_k), ``u``, ``source`` (``qp`` |
+    ``fallback`` | ``vertex_plans`` | ``none``), ``qp_status``, ``feasible`` (the QP's plan passed
+    the check), ``fallback`` (bool), ``reach`` (list of (lo, hi) per j), ``supports`` (the
+    tightening values used), ``V`` (input boxes used), ``check`` (PlanCheck of the applied plan),
+    ``events`` (list of texts), ``step_time_s``, ``qp_time_s``, ``reach_time_s``."""
+
+    k: int
+    z_hat: np.ndarray
+    v: object
+    u: object
+    source: str
+    qp_status: str
+    feasible: bool
+    fallback: bool
+    reach: list
+    supports: dict
+    V: list
+    check: object
+    events: list = field(default_factory=list)
+    step_time_s: float = 0.0
+    qp_time_s: float = 0.0
+    reach_time_s: float = 0.0
+    plan: object = None
+
+
+class Controller:
+    """Algorithm 1's online loop for a :class:`~verifiedrmpc.rmpc.offline.Design` (module docstring).
+
+    Parameters
+    ----------
+    design : Design
+        An ``ok`` design (``P_f`` nonempty).
+    solver : str, optional
+        QP solver of :mod:`.qp` (default: its default).
+    nesting : bool
+        Keep the support-value minimum across steps (default True; ``False`` only to show that
+        the nesting check catches a design without it).
+    z_form : bool
+        Intersect each reach step with the z-space form too.
+    """
+
+    def __init__(self, design, solver=None, nesting=True, z_form=False):
+        if not design.ok:
+            raise VerifiedRMPCError(f"the design of {design.plant.name} is refused: " + "; ".join(design.reasons))
+        from .qp import CondensedMPC
+        self.design = design
+        self.model = design.model
+        self.data = design.data
+        self.glob = design.glob
+        c = design.controller
+        self.N = int(c["N"])
+        self.n, self.m = self.model.n, self.model.m
+        self.A, self.B, self.K = c["A"], c["B"], c["K"]
+        self.L = [np.linalg.matrix_power(self.A + self.B @ self.K, i) for i in range(self.N + 1)]
+        self.r_bar = np.asarray(c["r_bar"], dtype=float)
+        self.eps = float(c["eps"])
+        self.mu = float(c["mu"])
+        self.u_rounding = float(c["u_rounding"])
+        Z = design.sets["Z"]
+        self.Z = (list(map(float, Z.lower)), list(map(float, Z.upper)))
+        self.gZ = np.concatenate([Z.upper, -np.asarray(Z.lower)])
+        Vg = design.sets["V_inner_global"]
+        self.V_global = (list(map(float, Vg.lower)), list(map(float, Vg.upper)))
+        self.P_f = design.sets["P_f"]
+        om = design.sets["Omega"]
+        self.omega = (list(map(float, om.lower)), list(map(float, om.upper)))
+        omE = design.sets["Omega_E"]
+        self.omega_E = (list(map(float, omE.lower)), list(map(float, omE.upper)))
+        self.hW_Z, self.hW_V = w_supports(design.sets["W"], self.data, self.eps)
+        self.nesting = nesting
+        self.z_form = z_form
+        from .plan import nominal_enclosure
+        self._nominal = nominal_enclosure
+        Fz = np.vstack([np.eye(self.n), -np.eye(self.n)])
+        Fv = np.vstack([np.eye(self.m), -np.eye(self.m)])
+        kw = {} if solver is None else {"solver": solver}
+        self.qp = CondensedMPC(self.A, self.B, c["Q"], c["R"], c["Q_f"], self.N, Fz, Fv,
+                               self.P_f.A, self.P_f.b, **kw)
+        B0 = design.checks.get("initial_feasibility", {}).get("B0")
+        self.B0 = None if B0 is None else (np.asarray(B0[0]), np.asarray(B0[1]))
+        self.vertex_plans = {tuple(p["vertex"]): np.asarray(p["plan"], dtype=float) for p in design.vertex_plans}
+        self.reset()
+
+    def reset(self):
+        """Forget the history (a new run starts at k = 0)."""
+        self.k = 0
+        self.prev_chain = None
+        self.prev_plan = None           # the applied plan v (N+1, m)
+        self.prev_z_hat = None
+        self.prev_WZ = {}               # absolute time -> (lags, rZ) values used
+        self.prev_WV = {}
+        self.prev_EZ = {}
+        self.prev_Vbox = {}
+        self.next_rows = None
+
+    # ------------------------------------------------------------------ pieces
+    def _z_hat(self, x_hat):
+        lo, hi = self.model.T.natural(list(x_hat), list(x_hat))
+        lo, hi = np.asarray(lo), np.asarray(hi)
+        z = lo + 0.5 * (hi - lo)
+        err = rigor.up(np.maximum(hi - z, z - lo))
+        return z, bool(np.all(err <= self.r_bar))
+
+    def _error_supports(self, boxes):
+        out = []
+        for lo, hi in boxes:
+            cut = box_intersect(lo, hi, *self.omega)
+            if cut is None:
+                out.append(None)
+                continue
+            _, _, Mc, rlo, rhi = error_set_lists(self.model, cut[0], cut[1], list(self.r_bar))
+            out.append(error_supports(zonotope_of(self.model, Mc, rlo, rhi), self.data))
+        return out
+
+    def _support_values(self, sups, t0):
+        """Per time offset j: Ŵ values (lags, rows) and Ẽ values, after nesting and capping."""
+        N = self.N
+        g = self.glob
+        WZ, WV, EZ = [None] * (N + 1), [None] * (N + 1), [None] * (N + 1)
+        for j in range(N + 1):
+            t = t0 + j
+            e_new = sups[j].E if sups[j] is not None else g.EZ
+            EZ[j] = np.minimum(e_new, g.EZ)
+            if self.nesting and t in self.prev_EZ:
+                EZ[j] = np.minimum(EZ[j], self.prev_EZ[t])
+            if j == 0:
+                continue
+            if sups[j] is not None and sups[j - 1] is not None:
+                wz, wv = w_hat_values(self.hW_Z, self.hW_V, sups[j], sups[j - 1])
+            else:
+                wz, wv = g.WZ, g.WV
+            wz = np.minimum(wz, g.WZ)
+            wv = np.minimum(wv, g.WV)
+            if self.nesting and t in self.prev_WZ:
+                wz = np.minimum(wz, self.prev_WZ[t])
+                wv = np.minimum(wv, self.prev_WV[t])
+            WZ[j], WV[j] = wz, wv
+        return WZ, WV, EZ
+
+    def _input_boxes(self, x_hat, chain_sets, t0):
+        """V̲_{k+j|k}, j = 0 … N−1, grown (module docstring)."""
+        out = []
+        for j in range(self.N):
+            t = t0 + j
+            if j == 0:
+                lo, hi = list(x_hat), list(x_hat)
+            else:
+                lo, hi = chain_sets[j] if chain_sets is not None else self.omega_E
+            try:
+                new = inner_input_lists(self.model, lo, hi)
+            except ReachError:
+                new = None
+            old = self.prev_Vbox.get(t, self.V_global)
+            out.append(self._grow(new, old, lo, hi))
+        return out
+
+    def _grow(self, new, old, lo, hi):
+        if self.m == 1:
+            box = old if new is None else box_hull(*new, *old)
+            return box_hull(*box, *self.V_global)
+        if new is None:
+            return old
+        contains = all(a <= b for a, b in zip(new[0], old[0])) and all(a >= b for a, b in zip(new[1], old[1]))
+        if contains:
+            return new
+        hull = box_hull(*new, *old)
+        return hull if verify_inner_box(self.model, lo, hi, *hull) else old
+
+    def _rows(self, WZ, WV, EZ, Vboxes):
+        tZ = state_tightening(WZ, EZ)
+        tV = input_tightening(WV)
+        g_state = rigor.dn(self.gZ[None, :] - tZ)
+        v_hi = np.empty((self.N, self.m))
+        v_lo = np.empty((self.N, self.m))
+        for j, (lo, hi) in enumerate(Vboxes):
+            v_hi[j] = rigor.dn(np.asarray(hi) - tV[j, :self.m])
+            v_lo[j] = rigor.up(np.asarray(lo) + tV[j, self.m:])
+        return g_state, v_lo, v_hi
+
+    def _apply(self, x_hat, v0):
+        """``u(x̂, v_0)``: the float midpoint of a rigorous enclosure, if inside U with error <= ε_u."""
+        ulo, uhi = self.model.control_law.natural(list(x_hat) + list(v0), list(x_hat) + list(v0))
+        u = [a + 0.5 * (b - a) for a, b in zip(ulo, uhi)]
+        err = max(max(b - x, x - a) for a, b, x in zip(ulo, uhi, u))
+        ok = err <= self.u_rounding and all(a >= lo for a, lo in zip(ulo, self.model.U_lo_inner)) and all(
+            b <= hi for b, hi in zip(uhi, self.model.U_hi_inner))
+        return (u if ok else None), err
+
+    def _candidate(self, z_hat):
+        """Theorem 1's shifted plan with disturbance feedback, from the previous applied plan."""
+        v_prev = self.prev_plan
+        w = z_hat - (self.A @ self.prev_z_hat + self.B @ v_prev[0])
+        N = self.N
+        v = np.empty_like(v_prev)
+        for j in range(N):
+            v[j] = v_prev[j + 1] + self.K @ (self.L[j] @ w)
+        z = z_hat.copy()
+        for j in range(N):
+            z = self.A @ z + self.B @ v[j]
+        v[N] = self.K @ z
+        return v
+
+    def _vertex_combination(self, z_hat):
+        """Barycentric (multilinear) combination of the verified vertex plans at ẑ ∈ B0."""
+        if self.B0 is None or not self.vertex_plans:
+            return None
+        lo, hi = self.B0
+        if np.any(z_hat < lo) or np.any(z_hat > hi):
+            return None
+        frac = np.where(hi > lo, (z_hat - lo) / np.where(hi > lo, hi - lo, 1.0), 0.0)
+        v = None
+        for corner in itertools.product([0, 1], repeat=self.n):
+            weight = float(np.prod([f if c else 1.0 - f for f, c in zip(frac, corner)]))
+            vertex = tuple(float(h if c else l) for l, h, c in zip(lo, hi, corner))
+            plan = self.vertex_plans.get(vertex)
+            if plan is None:
+                return None
+            v = weight * plan if v is None else v + weight * plan
+        return v
+
+    # ------------------------------------------------------------------ the step
+    def step(self, x_hat):
+        """One step of Algorithm 1; returns ``(u, info)`` (``u`` None only when no verified input
+        exists, see the module docstring)."""
+        t_start = time.perf_counter()
+        x_hat = [float(v) for v in x_hat]
+        k = self.k
+        events = []
+        z_hat, z_ok = self._z_hat(x_hat)
+        if not z_ok:
+            events.append("the float error of z_hat exceeds r_bar")
+        t0 = time.perf_counter()
+        try:
+            chain, _ = chain_lists(self.model, x_hat, self.N, omega=self.omega_E, previous=self.prev_chain,
+                                   z_form=self.z_form)
+        except (ReachError, VerifiedRMPCError) as exc:
+            events.append(f"reach chain failed: {exc}")
+            chain = None
+        sups = self._error_supports(chain) if chain is not None else [None] * (self.N + 1)
+        WZ, WV, EZ = self._support_values(sups, k)
+        Vboxes = self._input_boxes(x_hat, chain, k)
+        reach_time = time.perf_counter() - t0
+        g_state, v_lo, v_hi = self._rows(WZ, WV, EZ, Vboxes)
+
+        def checked(v):
+            return check_plan(self.data, z_hat, z_hat, v, g_state, v_lo, v_hi, self.P_f.A, self.P_f.b)
+
+        source, plan, result, qp_status = "none", None, None, "not_run"
+        qp_time = 0.0
+        feasible = False
+        if z_ok:
+            h = np.hstack([v_hi, -v_lo])
+            res = self.qp.solve(z_hat, g_state[1:], h, margin=self.mu)
+            qp_status, qp_time = res.status, res.solve_time_s
+            if res.status in ("optimal",) and res.v is not None:
+                chk = checked(res.v)
+                if chk.ok:
+                    source, plan, result, feasible = "qp", res.v, chk, True
+                else:
+                    events.append(f"QP plan failed the rigorous check at {chk.worst} (slack {chk.min_slack:.3g})")
+            else:
+                events.append(f"QP status {res.status}")
+        if plan is None:
+            cand = None
+            if self.prev_plan is not None:
+                cand, src = self._candidate(z_hat), "fallback"
+            elif k == 0:
+                cand, src = self._vertex_combination(z_hat), "vertex_plans"
+            if cand is not None:
+                chk = checked(cand)
+                if chk.ok:
+                    source, plan, result = src, cand, chk
+                else:
+                    events.append(f"{src} plan failed the rigorous check at {chk.worst} (slack {chk.min_slack:.3g})")
+        u = None
+        if plan is not None:
+            u, err = self._apply(x_hat, plan[0])
+            if u is None:
+                events.append(f"u(x_hat, v) not verified inside U (rounding {err:.3g})")
+                source, plan = "none", None
+        # the rows the next step's first prediction will start from (for adversarial noise)
+        self.next_rows = (g_state[1] if self.N >= 1 else g_state[0], np.maximum(np.abs(self.gZ), 1e-300))
+        if plan is not None:
+            self._remember(plan, z_hat, chain, WZ, WV, EZ, Vboxes, k)
+        else:
+            source = "none"
+        self.k += 1
+        info = StepInfo(k=k, z_hat=z_hat, v=None if plan is None else plan[0], u=u, source=source,
+                        qp_status=qp_status, feasible=feasible, fallback=source in ("fallback", "vertex_plans"),
+                        reach=chain if chain is not None else [], supports={"WZ": WZ, "WV": WV, "EZ": EZ},
+                        V=Vboxes, check=result, events=events, step_time_s=time.perf_counter() - t_start,
+                        qp_time_s=qp_time, reach_time_s=reach_time, plan=plan)
+        return u, info
+
+    def _remember(self, plan, z_hat, chain, WZ, WV, EZ, Vboxes, k):
+        self.prev_plan = plan
+        self.prev_z_hat = z_hat
+        self.prev_chain = chain
+        N = self.N
+        self.prev_WZ = {k + j: WZ[j] for j in range(1, N + 1)}
+        self.prev_WV = {k + j: WV[j] for j in range(1, N + 1)}
+        self.prev_EZ = {k + j: EZ[j] for j in range(N + 1)}
+        self.prev_Vbox = {k + j: Vboxes[j] for j in range(N)}

@@ -1,0 +1,82 @@
+"""Estimation-error strategies for closed-loop runs: ``uniform``, ``vertex``, ``bang-bang``,
+``bias`` and ``adversarial``; all seeded, all inside the exact E.
+
+Errors are drawn from the float box inside E shrunk by a relative ``1e-9`` of E's width, so that
+the rounded estimate ``x̂ = fl(x + e)`` still differs from ``x`` by an element of E.
+
+``adversarial`` looks, at every step, among the vertices of E and a few samples, for the error
+that most reduces the next QP's constraint margin: the smallest normalized slack of the rows
+``F_r ẑ <= g_r`` of the first prediction step that the controller last set up (its rows for the
+time now starting), with ``ẑ = T(x + e)``.
+"""
+
+import itertools
+
+import numpy as np
+
+__all__ = ["STRATEGIES", "NoiseStrategy", "disturbance_sequence"]
+
+STRATEGIES = ("uniform", "vertex", "bang-bang", "bias", "adversarial")
+_SHRINK = 1e-9
+_SAMPLES = 8
+
+
+class NoiseStrategy:
+    """``strategy(k, x) -> e`` for one run (see the module docstring)."""
+
+    def __init__(self, name, model, rng, controller=None):
+        if name not in STRATEGIES:
+            raise ValueError(f"unknown noise strategy {name!r}: expected one of {', '.join(STRATEGIES)}")
+        self.name = name
+        self.model = model
+        self.rng = rng
+        self.controller = controller
+        lo = np.asarray(model.E_lo_inner, dtype=float)
+        hi = np.asarray(model.E_hi_inner, dtype=float)
+        w = hi - lo
+        self.lo, self.hi = lo + _SHRINK * w, hi - _SHRINK * w
+        n = lo.size
+        self.vertices = np.array([np.where(np.array(c) == 1, self.hi, self.lo)
+                                  for c in itertools.product([0, 1], repeat=n)])
+        self.fixed = self.vertices[rng.integers(len(self.vertices))]
+        self.signs = rng.integers(0, 2, n)
+
+    def __call__(self, k, x):
+        if self.name == "uniform":
+            return self.lo + (self.hi - self.lo) * self.rng.random(self.lo.size)
+        if self.name == "vertex":
+            return self.vertices[self.rng.integers(len(self.vertices))]
+        if self.name == "bang-bang":
+            s = self.signs if k % 2 == 0 else 1 - self.signs
+            return np.where(s == 1, self.hi, self.lo)
+        if self.name == "bias":
+            return self.fixed
+        return self._adversarial(x)
+
+    def _adversarial(self, x):
+        candidates = list(self.vertices) + [self.lo + (self.hi - self.lo) * self.rng.random(self.lo.size)
+                                            for _ in range(_SAMPLES)]
+        rows = None if self.controller is None else getattr(self.controller, "next_rows", None)
+        if rows is None:
+            return candidates[self.rng.integers(len(candidates))]
+        g, scale = rows
+        best, best_slack = None, np.inf
+        for e in candidates:
+            xh = list(np.asarray(x, dtype=float) + e)
+            tlo, thi = self.model.T.natural(xh, xh)
+            z = 0.5 * (np.asarray(tlo) + np.asarray(thi))
+            slack = np.min((g - np.concatenate([z, -z])) / scale)
+            if slack < best_slack:
+                best, best_slack = e, slack
+        return best
+
+
+def disturbance_sequence(model, rng, pieces=2):
+    """A bang-bang exogenous disturbance for one period (``pieces`` values, vertices of D)."""
+    if model.D_lo is None:
+        return None
+    lo, hi = np.asarray(model.D_lo), np.asarray(model.D_hi)
+    # the outer float box of D may poke out of the exact D: pull it in by a relative 1e-9
+    w = hi - lo
+    lo, hi = lo + _SHRINK * w, hi - _SHRINK * w
+    return [np.where(rng.random(lo.size) < 0.5, lo, hi) for _ in range(pieces)]
