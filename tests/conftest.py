@@ -44,3 +44,15 @@ def pytest_terminal_summary(terminalreporter):
     from tests.intervals.checks import COUNT
     if COUNT["checks"]:
         terminalreporter.write_line(f"interval soundness checks (enclosure contains 200-bit value): {COUNT['checks']}")
+
+
+_DESIGNS = {}
+
+
+def design_of(name):
+    """The offline design of an embedded plant, computed once per test session."""
+    if name not in _DESIGNS:
+        import verifiedrmpc as vr
+        from verifiedrmpc.rmpc import design
+        _DESIGNS[name] = design(vr.load_plant(name))
+    return _DESIGNS[name]

@@ -20,12 +20,13 @@ contains 0 because ``0 ∈ E`` and the residual vanishes at ``e = 0``.
 import numpy as np
 
 from ..intervals import fast
-from ..intervals.rounding import down, up, up_array
+from ..intervals.rounding import down, down_array, up, up_array
+from ..sets import rigor
 from ..sets import Box, Zonotope
 from .boxes import as_box, box_add, box_intersect
 from .tolerances import R_BAR_REL
 
-__all__ = ["error_set", "error_set_lists", "r_bar_bound"]
+__all__ = ["error_set", "error_set_lists", "r_bar_bound", "error_sets_batch", "support_bounds_batch", "zonotope_of"]
 
 _mul, _add = fast.s_mul, fast.s_add
 
@@ -138,3 +139,88 @@ def r_bar_bound(model, region):
     lo, hi = as_box(region, model.n, "r_bar region")
     tlo, thi = model.T.both(lo, hi)
     return [up(R_BAR_REL * up(1.0 + max(abs(a), abs(b)))) for a, b in zip(tlo, thi)]
+
+
+def error_sets_batch(model, lo, hi, r_bar=None):
+    """``Ẽ(S_j)`` for ``k`` boxes at once (rows of ``lo``, ``hi``), zonotope form, as arrays.
+
+    Returns ``(centers (k, n), Mc (k, n, n), r_E (n,), rho (k, n))`` with
+    ``Ẽ(S_j) ⊆ {centers_j + Mc_j diag(r_E) ξ + diag(rho_j) η : |ξ|, |η| <= 1}`` — the same
+    construction as :func:`error_set_lists` / :func:`zonotope_of` (Taylor residual ∩ mean-value
+    residual, ``r̄`` included), vectorized with the batch backend.
+    """
+    lo = np.atleast_2d(np.asarray(lo, dtype=float))
+    hi = np.atleast_2d(np.asarray(hi, dtype=float))
+    k, n = lo.shape
+    Elo, Ehi = np.asarray(model.E_lo, dtype=float), np.asarray(model.E_hi, dtype=float)
+    SElo, SEhi = down_array(lo + Elo), up_array(hi + Ehi)
+    mslo, mshi = model.M.batch(lo, hi)
+    mselo, msehi = model.M.batch(SElo, SEhi)
+    hlo, hhi = model.hessians.batch(SElo, SEhi)
+    mslo, mshi = mslo.reshape(k, n, n), mshi.reshape(k, n, n)
+    mselo, msehi = mselo.reshape(k, n, n), msehi.reshape(k, n, n)
+    Mc = mslo + 0.5 * (mshi - mslo)
+
+    def linear(Mlo, Mhi):
+        dlo, dhi = down_array(Mlo - Mc), up_array(Mhi - Mc)
+        plo, phi = fast.b_mul(dlo, dhi, Elo[None, None, :], Ehi[None, None, :])
+        return rigor.sum_enclosure(plo, axis=2)[0], rigor.sum_enclosure(phi, axis=2)[1]
+
+    # 1/2 e^T H_i e: squares on the diagonal, products off it (H symmetric: both halves counted)
+    EElo, EEhi = fast.b_mul(Elo[:, None], Ehi[:, None], Elo[None, :], Ehi[None, :])
+    sqlo, sqhi = fast.b_sqr(Elo, Ehi)
+    idx = np.arange(n)
+    EElo[idx, idx], EEhi[idx, idx] = sqlo, sqhi
+    Hlo, Hhi = hlo.reshape(k, n, n, n), hhi.reshape(k, n, n, n)
+    qlo, qhi = fast.b_mul(Hlo, Hhi, EElo[None, None], EEhi[None, None])
+    qlo = rigor.sum_enclosure(qlo.reshape(k, n, n * n), axis=2)[0]
+    qhi = rigor.sum_enclosure(qhi.reshape(k, n, n * n), axis=2)[1]
+    qlo, qhi = down_array(0.5 * qlo), up_array(0.5 * qhi)
+    alo, ahi = linear(mslo, mshi)
+    alo, ahi = down_array(alo + qlo), up_array(ahi + qhi)
+    blo, bhi = linear(mselo, msehi)
+    rlo, rhi = np.maximum(alo, blo), np.minimum(ahi, bhi)
+    bad = rlo > rhi                                   # cannot happen in exact arithmetic
+    rlo, rhi = np.where(bad, alo, rlo), np.where(bad, ahi, rhi)
+    if r_bar is not None:
+        rb = np.asarray(r_bar, dtype=float)
+        rlo, rhi = down_array(rlo - rb), up_array(rhi + rb)
+    cE = Elo + 0.5 * (Ehi - Elo)
+    rE = up_array(np.maximum(Ehi - cE, cE - Elo))
+    mid = rlo + 0.5 * (rhi - rlo)
+    rho = up_array(np.maximum(rhi - mid, mid - rlo))
+    if np.any(cE != 0):
+        clo, chi = rigor.matvec_enclosure(Mc.reshape(k * n, n), cE)
+        clo, chi = clo.reshape(k, n), chi.reshape(k, n)
+        cm = clo + 0.5 * (chi - clo)
+        rho = up_array(rho + up_array(np.maximum(chi - cm, cm - clo)))
+        centers = cm + mid
+        rho = up_array(rho + np.spacing(np.abs(centers)))
+    else:
+        centers = mid
+    return centers, Mc, rE, rho
+
+
+def support_bounds_batch(Dlo, Dhi, centers, Mc, rE, rho):
+    """Rigorous upper bounds (q, k) of the supports of the k zonotopes of
+    :func:`error_sets_batch` at the q interval directions ``[Dlo, Dhi]`` (rows):
+    ``h(d) <= d̃ᵀc + Σ_l |d̃ᵀ Mc[:, l]| r_E,l + Σ_i |d̃_i| ρ_i + rad(d)ᵀ(|c| + |Mc| r_E + ρ)``
+    with ``d̃`` the midpoint of the direction."""
+    Dlo = np.asarray(Dlo, dtype=float)
+    Dhi = np.asarray(Dhi, dtype=float)
+    k, n = centers.shape
+    q = Dlo.shape[0]
+    Dm = Dlo + 0.5 * (Dhi - Dlo)
+    Dr = up_array(np.maximum(Dhi - Dm, Dm - Dlo))
+    stack = np.transpose(Mc, (1, 0, 2)).reshape(n, k * n)          # [Mc_0 | Mc_1 | ...]
+    plo, phi = rigor.matvec_enclosure(Dm, stack)
+    pabs = np.maximum(np.abs(plo), np.abs(phi)).reshape(q, k, n)
+    gen = rigor.nonneg_sum_upper(up_array(pabs * rE), axis=2)
+    c_hi = rigor.matvec_enclosure(Dm, centers.T)[1]
+    r_hi = rigor.matvec_enclosure(np.abs(Dm), rho.T)[1]
+    total = up_array(up_array(c_hi + gen) + r_hi)
+    if np.any(Dr):
+        mag = rigor.matvec_enclosure(np.abs(Mc).reshape(k * n, n), rE)[1].reshape(k, n)
+        bound = up_array(up_array(np.abs(centers) + mag) + rho)
+        total = up_array(total + rigor.matvec_enclosure(Dr, bound.T)[1])
+    return total

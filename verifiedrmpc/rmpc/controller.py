@@ -41,11 +41,11 @@ import numpy as np
 from ..errors import ReachError, VerifiedRMPCError
 from ..reach.boxes import box_hull, box_intersect
 from ..reach.chain import chain_lists
-from ..reach.error_sets import error_set_lists, zonotope_of
+from ..reach.error_sets import error_sets_batch, support_bounds_batch
 from ..reach.inputs import inner_input_lists, verify_inner_box
 from ..sets import rigor
 from .plan import check_plan
-from .tightening import error_supports, input_tightening, state_tightening, w_hat_values, w_supports
+from .tightening import input_tightening, split_supports, state_tightening, w_hat_values, w_supports
 
 __all__ = ["Controller", "StepInfo"]
 
@@ -156,14 +156,19 @@ class Controller:
         return z, bool(np.all(err <= self.r_bar))
 
     def _error_supports(self, boxes):
-        out = []
-        for lo, hi in boxes:
-            cut = box_intersect(lo, hi, *self.omega)
-            if cut is None:
-                out.append(None)
-                continue
-            _, _, Mc, rlo, rhi = error_set_lists(self.model, cut[0], cut[1], list(self.r_bar))
-            out.append(error_supports(zonotope_of(self.model, Mc, rlo, rhi), self.data))
+        """Support values of ``Ẽ(X_{k+j|k} ∩ hull Ω) ⊕ [−r̄, r̄]`` at every direction, all j at
+        once (batch evaluation); ``None`` where the intersection is empty."""
+        cuts = [box_intersect(lo, hi, *self.omega) for lo, hi in boxes]
+        valid = [i for i, c in enumerate(cuts) if c is not None]
+        out = [None] * len(boxes)
+        if not valid:
+            return out
+        lo = np.array([cuts[i][0] for i in valid])
+        hi = np.array([cuts[i][1] for i in valid])
+        c, Mc, rE, rho = error_sets_batch(self.model, lo, hi, self.r_bar)
+        values = support_bounds_batch(self.data.D_lo, self.data.D_hi, c, Mc, rE, rho)
+        for col, i in enumerate(valid):
+            out[i] = split_supports(self.data, values[:, col])
         return out
 
     def _support_values(self, sups, t0):

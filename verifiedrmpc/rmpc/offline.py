@@ -374,16 +374,17 @@ def design(plant, backend="fast", progress=None, z=None):
     sets["D"] = None if model.D_lo is None else Box(model.D_lo, model.D_hi)
 
     # ------------------------------------------------------------------ injectivity box
+    # B must contain X ⊕ E (estimates) and every state one period reaches from Ω; the latter is
+    # only known once Z is, so the search uses B = X ⊕ E and the final box B = hull(X ⊕ E,
+    # tube(Ω)) is certified again below (under continuous-time semantics the tube lies in X).
     t0 = time.perf_counter()
     say("injectivity of T")
     delta = displacement_bound(model, *X_box)
-    XE = box_add(*X_box, model.E_lo, model.E_hi)
-    search_box = box_hull(*XE, *box_add(*X_box, *delta))
-    sets["injectivity_box"] = Box(*search_box)
+    search_box = box_add(*X_box, model.E_lo, model.E_hi)
     inj = jacobian_regularity(lin, (np.array(search_box[0]), np.array(search_box[1])), backend=backend)
-    checks["T_injective"] = inj
     if inj["status"] != "pass":
-        refuse(f"T is not certified injective on a box containing X ⊕ E and the one-period reach set: {inj['detail']}")
+        checks["T_injective"] = inj
+        refuse(f"T is not certified injective on the box X ⊕ E: {inj['detail']}")
     timing["injectivity_s"] = time.perf_counter() - t0
 
     # ------------------------------------------------------------------ Z
@@ -443,6 +444,18 @@ def design(plant, backend="fast", progress=None, z=None):
         checks["w_sound"] = wres
         if wres["status"] != "pass":
             refuse(f"W: {wres['detail']}")
+    final_box = box_hull(*search_box, *_box_lists(audit.tube))
+    sets["injectivity_box"] = Box(*final_box)
+    if final_box != search_box:
+        inj = jacobian_regularity(lin, (np.array(final_box[0]), np.array(final_box[1])), backend=backend)
+        zres2 = verify_z(model, Z, final_box, X_spec, closed_form=closed_form and inverse_branch_check(
+            lin, (np.array(final_box[0]), np.array(final_box[1])), backend=backend)["status"] == "pass")
+        if zres2["status"] != "pass":
+            checks["z_sound"] = {k: v for k, v in zres2.items() if k != "omega"}
+            refuse(f"Z: {zres2['detail']} (within the box of X ⊕ E and the one-period tube)")
+    checks["T_injective"] = inj
+    if inj["status"] != "pass":
+        refuse(f"T is not certified injective on a box containing X ⊕ E and the one-period tube: {inj['detail']}")
     tube_status, tube_worst = set_contains_box(X_spec, *_box_lists(audit.tube))
     if semantics == "continuous":
         checks["intersample"] = _check(tube_status, "the one-period tube from Ω under U lies in X" if tube_status == "pass"

@@ -26,7 +26,7 @@ from .exact import enclose, fmatmul, fpower_list, support_upper_interval, to_fra
 
 __all__ = ["TighteningData", "tightening_data", "error_supports", "ErrorSupports", "w_supports",
            "w_hat_values", "state_tightening", "input_tightening", "GlobalValues", "global_values",
-           "box_rows"]
+           "box_rows", "split_supports"]
 
 
 def box_rows(n):
@@ -111,7 +111,8 @@ class ErrorSupports:
     VA: np.ndarray
 
 
-def _split(data, values):
+def split_supports(data, values):
+    """Cut a vector of support values at all directions of ``data`` into an ErrorSupports."""
     s = data.slices()
     N, rZ, rV = data.N, data.rZ, data.rV
     return ErrorSupports(Z=values[slice(*s["Z"])].reshape(N, rZ), ZA=values[slice(*s["ZA"])].reshape(N, rZ),
@@ -121,7 +122,7 @@ def _split(data, values):
 
 def error_supports(E_set, data):
     """Support bounds of a set (a Zonotope Ẽ) at all the directions of ``data``."""
-    return _split(data, support_upper_interval(E_set, data.D_lo, data.D_hi))
+    return split_supports(data, support_upper_interval(E_set, data.D_lo, data.D_hi))
 
 
 def w_supports(W, data, eps=0.0):
@@ -129,7 +130,7 @@ def w_supports(W, data, eps=0.0):
     values = support_upper_interval(W, data.D_lo, data.D_hi)
     if eps:
         values = rigor.up(values + rigor.mul_upper(eps, data.l1))
-    sup = _split(data, values)
+    sup = split_supports(data, values)
     return sup.Z, sup.V
 
 
