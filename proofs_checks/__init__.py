@@ -1,8 +1,92 @@
-"""Claim checks of DESIGN §6, one module per claim (fl_derivation, z_sound, ..., stability).
+"""The claims of the certificate, one module per claim, and :func:`certify`, which runs them all.
 
-Each module returns a claim result ``{id, status, kind, detail, witness}``; ``certify()`` runs
-them.  The modules arrive with the certifier issue; this package exists so that the layout of
-DESIGN §4 is in place and installable.
+Rigorous claims (outward-rounded numerics and verified LP bounds only; they re-verify the sets
+the design stored): ``fl_derivation``, ``e_contains_origin``, ``z_sound``, ``x0_sound``,
+``w_sound``, ``e_tilde_sound``, ``v_inner_sound``, ``cp_invariant``, ``pf_nonempty``,
+``initial_feasibility``, ``intersample``.  Empirical claims (from the adversarial campaign;
+they can refute, never prove): ``lemma3``, ``nesting``, ``recursive_feasibility``,
+``constraints``, ``stability``.  Each module's ``check(ctx)`` returns
+``{id, status, kind, detail, witness}``.
 """
 
-__all__ = []
+import time
+
+from . import (constraints, cp_invariant, e_contains_origin, e_tilde_sound, fl_derivation, initial_feasibility,
+               intersample, lemma3, nesting, pf_nonempty, recursive_feasibility, stability, v_inner_sound,
+               w_sound, x0_sound, z_sound)
+from .base import Context, claim
+from .certificate import build_certificate, load_schema, provenance, verdict_of
+
+__all__ = ["certify", "run_claims", "RIGOROUS", "EMPIRICAL", "CLAIM_IDS", "Context", "claim", "load_schema",
+           "verdict_of"]
+
+RIGOROUS = (fl_derivation, e_contains_origin, z_sound, x0_sound, w_sound, e_tilde_sound, v_inner_sound,
+            cp_invariant, pf_nonempty, initial_feasibility, intersample)
+EMPIRICAL = (lemma3, nesting, recursive_feasibility, constraints, stability)
+CLAIM_IDS = tuple(m.ID for m in RIGOROUS + EMPIRICAL)
+
+
+def run_claims(ctx, modules, progress=None):
+    """Run claim modules on a context; a claim that raises becomes *inconclusive* with the error."""
+    out = []
+    for mod in modules:
+        if progress is not None:
+            progress(f"claim {mod.ID}")
+        t0 = time.perf_counter()
+        try:
+            result = mod.check(ctx)
+        except Exception as exc:  # noqa: BLE001 - a crash is not evidence: inconclusive, with the reason
+            result = claim(mod.ID, "inconclusive", "empirical" if mod in EMPIRICAL else "rigorous",
+                           f"the check could not complete: {type(exc).__name__}: {exc}")
+        result["time_s"] = time.perf_counter() - t0
+        out.append(result)
+    return out
+
+
+def certify(plant, runs=64, steps=100, seed=0, workers=None, scheduler=None, backend="fast", progress=None,
+            design=None, argv=None, campaign_progress=True):
+    """The full certification of a plant; returns the certificate dict.
+
+    Parameters
+    ----------
+    plant : Plant or str
+        A plant or an embedded name / path.
+    runs, steps, seed, workers, scheduler
+        The campaign (``scheduler``: a Dask address to run it on a cluster).
+    backend : {"fast", "mpmath"}
+        Interval backend of the design and of every rigorous claim.
+    progress : callable, optional
+        Called with a short text before each stage.
+    design : Design, optional
+        Reuse a design instead of computing it.
+    """
+    from verifiedrmpc.plant import load_plant
+    from verifiedrmpc.reach import compile_plant
+    from verifiedrmpc.rmpc import design as make_design
+    say = progress or (lambda text: None)
+    plant = load_plant(plant)
+    timing = {}
+    t0 = time.perf_counter()
+    say("offline design")
+    d = make_design(plant, backend=backend, progress=say) if design is None else design
+    timing["design_s"] = time.perf_counter() - t0
+    model = d.model if d.model.backend == backend else compile_plant(plant, d.lin, backend=backend)
+    ctx = Context(plant=plant, lin=d.lin, design=d, model=model, backend=backend)
+    t0 = time.perf_counter()
+    rigorous = run_claims(ctx, RIGOROUS, say)
+    timing["rigorous_claims_s"] = time.perf_counter() - t0
+    campaign = None
+    t0 = time.perf_counter()
+    if d.ok:
+        from verifiedrmpc.sim.campaign import run_campaign
+        say(f"campaign: {runs} runs x {steps} steps")
+        campaign = run_campaign(d, runs=runs, steps=steps, seed=seed, workers=workers, scheduler=scheduler,
+                                progress=campaign_progress)
+        campaign = dict(campaign) if not isinstance(campaign, dict) else campaign
+    ctx.campaign = campaign
+    empirical = run_claims(ctx, EMPIRICAL, say)
+    timing["campaign_s"] = time.perf_counter() - t0
+    timing["total_s"] = sum(v for v in timing.values())
+    timing["design_stages"] = d.timing
+    return build_certificate(plant, d, rigorous + empirical, campaign, timing,
+                             provenance(plant, backend, seed, argv))

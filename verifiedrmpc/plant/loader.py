@@ -15,6 +15,7 @@ and ``constraints = "continuous" | "sampled"``), ``[printed]`` (optional).  The 
 is ``x_e = 0``; there is no key for it.
 """
 
+import dataclasses
 import decimal
 import tomllib
 from importlib import resources
@@ -100,7 +101,7 @@ def plant_from_text(text, source="<string>"):
         data = tomllib.loads(text, parse_float=decimal.Decimal)
     except tomllib.TOMLDecodeError as exc:
         raise PlantError(source, "", f"TOML syntax error: {exc}") from None
-    return _Validator(source).plant(data)
+    return dataclasses.replace(_Validator(source).plant(data), text=text)
 
 
 class _Validator:

@@ -71,6 +71,8 @@ class Plant:
     source: str = ""
     printed: dict = field(default_factory=dict)
     printed_source: str = ""
+    #: the TOML text the plant was read from (its SHA-256 goes into a certificate's provenance)
+    text: str = field(default="", repr=False, compare=False)
 
     @property
     def n(self):

@@ -265,8 +265,9 @@ def w_mismatch_at(model, x, e, u):
     return lo, hi
 
 
-def _search_witness(model, region_lo, region_hi, W_lo, W_hi, coordinate, side, samples=64, seed=0):
-    """A point (x, e, u) whose validated mismatch leaves W in ``coordinate`` on ``side``, or None."""
+def _search_witness(model, region_lo, region_hi, W_lo, W_hi, coordinate, side, samples=64, seed=0, member=None):
+    """A point (x, e, u) whose validated mismatch leaves W in ``coordinate`` on ``side``, or None.
+    ``member(x)`` (optional) must be True for the witness state (e.g. a verified ``T(x) ∈ Z``)."""
     rng = np.random.default_rng(seed)
     n, m = model.n, model.m
     best = None
@@ -274,6 +275,8 @@ def _search_witness(model, region_lo, region_hi, W_lo, W_hi, coordinate, side, s
     for k in range(samples):
         frac = corners[rng.integers(len(corners))] if k % 2 == 0 else rng.random(n)
         x = [float(a + (b - a) * f) for a, b, f in zip(region_lo, region_hi, frac)]
+        if member is not None and not member(x):
+            continue
         # vertices of the float boxes inside the exact E and U: the witness is a true datum
         e = [model.E_lo_inner[i] if rng.random() < 0.5 else model.E_hi_inner[i] for i in range(n)]
         u = [model.U_lo_inner[j] if rng.random() < 0.5 else model.U_hi_inner[j] for j in range(m)]
@@ -291,9 +294,11 @@ def _search_witness(model, region_lo, region_hi, W_lo, W_hi, coordinate, side, s
     return None
 
 
-def check_w(model, W, audit, samples=64, seed=0):
+def check_w(model, W, audit, samples=64, seed=0, member=None):
     """Compare a configured ``W`` (exact box: ``(lo_inner, hi_inner)`` floats rounded inward)
-    with ``audit.W_sound``: ``{status, detail, witness, ratio}`` (see the module docstring)."""
+    with ``audit.W_sound``: ``{status, detail, witness, ratio}`` (see the module docstring).
+    ``member(x)``, when given, restricts witnesses to states it accepts (the audit region is a
+    box around Ω; a witness must be a state of Ω itself)."""
     W_lo, W_hi = as_box(W, model.n, "check_w W")
     S_lo, S_hi = audit.W_sound.lower, audit.W_sound.upper
     ratio = [max(abs(a) / max(abs(c), 1e-300), abs(b) / max(abs(d), 1e-300))
@@ -306,7 +311,8 @@ def check_w(model, W, audit, samples=64, seed=0):
             exceeded = S_hi[i] > W_hi[i] if side > 0 else S_lo[i] < W_lo[i]
             if not exceeded:
                 continue
-            w = _search_witness(model, list(region.lower), list(region.upper), W_lo, W_hi, i, side, samples, seed)
+            w = _search_witness(model, list(region.lower), list(region.upper), W_lo, W_hi, i, side, samples, seed,
+                                member)
             if w is not None:
                 return {"status": "fail",
                         "detail": f"a sampled-data step from the region has a validated mismatch outside W in "

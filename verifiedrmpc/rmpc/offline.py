@@ -419,9 +419,18 @@ def design(plant, backend="fast", progress=None, z=None):
     sets["Z"] = Box(*Z)
     if zres["status"] != "pass":
         refuse(f"Z: {zres['detail']}")
-        return _finish(plant, lin, model, data, None, sets, controller, [], checks, [], reasons, timing, info, t_start)
+        if zres.get("omega") is None:
+            return _finish(plant, lin, model, data, None, sets, controller, [], checks, [], reasons, timing, info, t_start)
+        # the design is refused, but every later set is still computed on this Ω: a plant's own
+        # W and X0 get their evidence too
     omega = zres["omega"]
     sets["Omega"] = omega
+    if "X0" in plant.sets:                 # a plant's own X0 is checked whatever happens next
+        X0_cfg = _outer_spec(plant.sets["X0"], "sets.X0")
+        sets["X0"] = Box(*X0_cfg)
+        checks["x0_sound"] = verify_x0(model, X0_cfg, Z)
+        if checks["x0_sound"]["status"] != "pass":
+            refuse(f"X0: {checks['x0_sound']['detail']}")
     omegaE = box_add(*_box_lists(omega), model.E_lo, model.E_hi)
     sets["Omega_E"] = Box(*omegaE)
 
@@ -537,7 +546,7 @@ def design(plant, backend="fast", progress=None, z=None):
         sets["X0"] = x0res
         if checks["initial_feasibility"]["status"] != "pass":
             refuse(f"initial feasibility: {checks['initial_feasibility']['detail']}")
-        if checks["x0_sound"]["status"] != "pass":
+        if checks["x0_sound"]["status"] != "pass" and "X0" not in plant.sets:
             refuse(f"X0: {checks['x0_sound']['detail']}")
     timing["x0_s"] = time.perf_counter() - t0
     return _finish(plant, lin, model, data, glob, sets, controller, margins, checks, plans, reasons, timing, info, t_start)
@@ -645,6 +654,9 @@ def _x0_and_plans(plant, model, data, glob, Z, V, P_f, omega, rb, controller, ch
 
     if "X0" in plant.sets:
         X0 = _outer_spec(plant.sets["X0"], "sets.X0")
+        if checks["x0_sound"]["status"] != "pass":
+            checks["initial_feasibility"] = _check("inconclusive", "X0 is not verified (T(X0) ⊄ Z)")
+            return Box(*X0), []
     else:
         shape = _box_lists(omega)
         lo_a, hi_a = 0.0, 1.0
@@ -662,7 +674,8 @@ def _x0_and_plans(plant, model, data, glob, Z, V, P_f, omega, rb, controller, ch
             checks["x0_sound"] = _check("fail", "no box X0 around the equilibrium with T(X0) in Z and a feasible start was found")
             checks["initial_feasibility"] = _check("fail", "the QP with the global sets is infeasible near the equilibrium")
             return None, []
-    checks["x0_sound"] = verify_x0(model, X0, Z)
+    if "X0" not in plant.sets:
+        checks["x0_sound"] = verify_x0(model, X0, Z)
     in_x = set_contains_box(plant.sets["X"], *X0)[0]
     if in_x != "pass":
         checks["x0_sound"] = _check("fail" if in_x == "fail" else "inconclusive", "X0 is not inside X")

@@ -1,0 +1,77 @@
+"""The JSON certificate: verdict, claims, sets, controller, campaign, timing, provenance.
+
+Floats are Python floats (``json`` writes them with ``repr``, so they read back to the same
+doubles); sets are written by :func:`verifiedrmpc.rmpc.serialize.set_to_json`.  The shape is
+pinned by ``schema.json`` (JSON Schema, draft 2020-12), shipped with the package.
+"""
+
+import datetime
+import hashlib
+import json
+import platform
+import sys
+from importlib import metadata, resources
+
+from verifiedrmpc.rmpc.serialize import jsonable, set_to_json
+
+__all__ = ["build_certificate", "provenance", "verdict_of", "load_schema", "SET_KEYS"]
+
+SET_KEYS = ("X", "U", "E", "D", "W", "W_sound", "Z", "X0", "E_tilde_max", "W_hat_max", "V_inner_global",
+            "Y", "C_p", "P_f", "intersample_tube")
+_PACKAGES = ("numpy", "scipy", "sympy", "mpmath", "highspy", "daqp", "clarabel", "cvxpy")
+
+
+def load_schema():
+    return json.loads((resources.files("proofs_checks") / "schema.json").read_text(encoding="utf-8"))
+
+
+
+
+def _version(name):
+    try:
+        return metadata.version(name)
+    except metadata.PackageNotFoundError:
+        return None
+
+
+def provenance(plant, backend, seed, argv=None):
+    """Versions, the plant text's SHA-256, backend, seed, command line and date."""
+    from verifiedrmpc import __version__
+    from verifiedrmpc.rmpc.qp import DEFAULT_QP_SOLVER
+    versions = {name: _version(name) for name in _PACKAGES}
+    return {"verifiedrmpc": __version__, "python": platform.python_version(), "versions": versions,
+            "lp_solver": f"HiGHS (highspy {versions['highspy']})",
+            "qp_solver": f"{DEFAULT_QP_SOLVER} {versions.get(DEFAULT_QP_SOLVER)}",
+            "plant_source": plant.source, "plant_sha256": hashlib.sha256(plant.text.encode("utf-8")).hexdigest(),
+            "backend": backend, "seed": seed, "command": list(sys.argv if argv is None else argv),
+            "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds")}
+
+
+def verdict_of(claims, semantics):
+    """``certified`` when every claim passes (``not_applicable`` aside), else ``refused``."""
+    ok = all(c["status"] in ("pass", "not_applicable") for c in claims)
+    verdict = "certified" if ok else "refused"
+    blocking = [c["id"] for c in claims if c["status"] not in ("pass", "not_applicable")]
+    when = "at all times (between samples too)" if semantics == "continuous" else "at the sampling instants"
+    text = (f"certified: every claim holds; constraints hold {when}" if ok else
+            f"refused: {', '.join(blocking)} did not pass")
+    return verdict, text
+
+
+def build_certificate(plant, design, claims, campaign, timing, prov):
+    """The certificate dict (module docstring)."""
+    c = design.controller
+    verdict, text = verdict_of(claims, plant.constraints)
+    ctrl = {"A": c["A"], "B": c["B"], "K": c["K"], "Q": c["Q"], "R": c["R"], "Q_f": c["Q_f"], "N": int(c["N"]),
+            "tau": float(c["tau"]), "tau_exact": c.get("tau_exact"), "r_bar": c.get("r_bar"), "eps": c.get("eps"),
+            "mu": c.get("mu"), "u_rounding": c.get("u_rounding"), "constraints": plant.constraints}
+    sets = {key: set_to_json(design.sets.get(key)) for key in SET_KEYS}
+    camp = None
+    if campaign is not None:
+        camp = {k: v for k, v in campaign.items() if k != "per_run"}
+        camp["per_run"] = campaign.get("per_run", [])
+    return jsonable({"plant": plant.name, "verdict": verdict, "verdict_text": text, "claims": claims, "sets": sets,
+                     "controller": ctrl, "design": {"status": design.status, "reasons": design.reasons,
+                                                    "margins": design.margins, "checks": design.checks,
+                                                    "info": design.info},
+                     "campaign": camp, "timing": timing, "provenance": prov})

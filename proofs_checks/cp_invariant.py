@@ -1,0 +1,53 @@
+"""Claim ``cp_invariant``: ``C_p ⊆ Y`` and ``Φ C_p ⊕ D_N Ŵ_max ⊆ C_p`` (one verified LP per facet).
+
+The terminal dynamics are those of the exact ``A``, ``B`` with the float gain ``K``:
+``Φ = [[A + BK, 0], [K, 0]]`` enclosed exactly; the rounding of its float midpoint is moved into
+the disturbance as the box ``|Φ − Φ_mid| |p|max`` (``|p|max`` a verified bound on C_p), so the
+check of the sets layer (:func:`verifiedrmpc.sets.certify_rpi`) runs on a float matrix without
+losing rigor.  ``D_N Ŵ_max`` is formed again from the stored Ŵ_max (ε-enlarged as the design).
+"""
+
+import numpy as np
+
+from verifiedrmpc.rmpc.exact import enclose, fmatmul, interval_map_outer, to_fractions
+from verifiedrmpc.rmpc.offline import _eps_zonotope
+from verifiedrmpc.sets import Zonotope, certify_rpi, rigor
+
+from .base import claim
+
+ID = "cp_invariant"
+
+
+def phi_enclosure(ctx):
+    lin, K = ctx.lin, np.asarray(ctx.design.controller["K"], dtype=float)
+    A, B, Kf = to_fractions(lin.A), to_fractions(lin.B), to_fractions(K)
+    n, m = A.shape[0], B.shape[1]
+    top = np.hstack([A + fmatmul(B, Kf), to_fractions(np.zeros((n, m)))])
+    bottom = np.hstack([Kf, to_fractions(np.zeros((m, m)))])
+    return enclose(np.vstack([top, bottom]))
+
+
+def disturbance(ctx):
+    d = ctx.design
+    return interval_map_outer(_eps_zonotope(d.sets["W_hat_max"], float(d.controller["eps"])), d.data.DN_lo, d.data.DN_hi)
+
+
+def check(ctx):
+    if ctx.missing("C_p", "Y", "W_hat_max"):
+        return claim(ID, "inconclusive", "rigorous", "C_p was not established: " + "; ".join(ctx.design.reasons))
+    d = ctx.design
+    C, Y = d.sets["C_p"], d.sets["Y"]
+    lo, hi = phi_enclosure(ctx)
+    mid = lo + 0.5 * (hi - lo)
+    rad = rigor.up(np.maximum(hi - mid, mid - lo))
+    box = C.bounding_box_outer()
+    pmax = np.maximum(np.abs(box.lower), np.abs(box.upper))
+    spread = rigor.matvec_enclosure(rad, pmax)[1]
+    D = disturbance(ctx)
+    D = Zonotope(D.center, np.hstack([D.generators, np.diag(spread)]))
+    status, detail = certify_rpi(C, mid, D, Y)
+    text = (f"{C.n_constraints} facets; Φ C_p ⊕ D_N Ŵ_max ⊆ C_p and C_p ⊆ Y: {status} "
+            f"(smallest verified margin {detail.get('min_margin_lower_bound', float('nan')):.3g})")
+    return claim(ID, status, "rigorous", text, detail.get("witness") if status == "fail" else None)
+
+

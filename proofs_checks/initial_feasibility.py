@@ -1,0 +1,52 @@
+"""Claim ``initial_feasibility``: the QP with the global sets and the solve margin is feasible at
+every vertex of a box ``B0 ⊇ T(X0 ⊕ E) ⊕ [−r̄, r̄]``: each of the 2ⁿ stored vertex plans is
+checked again with outward rounding against the rows built from the global support values, and
+``B0`` is checked to contain the recomputed enclosure of ``T(X0 ⊕ E) ⊕ [−r̄, r̄]``.  By
+convexity (the feasible set in ẑ is a projection of a polytope) the QP is then feasible on all
+of B0."""
+
+import itertools
+
+import numpy as np
+
+from verifiedrmpc.reach.boxes import box_add
+from verifiedrmpc.rmpc.offline import _global_rows
+from verifiedrmpc.rmpc.plan import check_plan
+from verifiedrmpc.rmpc.regions import image_hull
+
+from .base import claim
+
+ID = "initial_feasibility"
+
+
+def check(ctx):
+    d = ctx.design
+    if ctx.missing("X0", "P_f", "V_inner_global") or d.glob is None:
+        return claim(ID, "inconclusive", "rigorous", "no X0 or terminal set: " + "; ".join(d.reasons))
+    B0 = d.checks.get("initial_feasibility", {}).get("B0")
+    if B0 is None or not d.vertex_plans:
+        return claim(ID, "inconclusive", "rigorous", "the design holds no verified vertex plans")
+    X0 = d.sets["X0"]
+    r_bar = list(map(float, d.controller["r_bar"]))
+    lo, hi = image_hull(ctx.model, *box_add(list(X0.lower), list(X0.upper), list(ctx.model.E_lo), list(ctx.model.E_hi)))
+    lo, hi = box_add(lo, hi, [-r for r in r_bar], r_bar)
+    if not (np.all(np.asarray(B0[0]) <= lo) and np.all(np.asarray(B0[1]) >= hi)):
+        return claim(ID, "fail", "rigorous", "B0 does not contain T(X0 ⊕ E) ⊕ [−r̄, r̄]")
+    Z, V = d.sets["Z"], d.sets["V_inner_global"]
+    g_state, v_lo, v_hi = _global_rows(d.data, d.glob, (list(Z.lower), list(Z.upper)),
+                                       (list(V.lower), list(V.upper)), float(d.controller["mu"]))
+    plans = {tuple(p["vertex"]): np.asarray(p["plan"], dtype=float) for p in d.vertex_plans}
+    P = d.sets["P_f"]
+    worst = np.inf
+    for corner in itertools.product(*zip(*B0)):
+        key = tuple(float(c) for c in corner)
+        if key not in plans:
+            return claim(ID, "inconclusive", "rigorous", f"no plan stored for the vertex {list(key)}")
+        z = np.array(key)
+        chk = check_plan(d.data, z, z, plans[key], g_state, v_lo, v_hi, P.A, P.b)
+        if not chk.ok:
+            return claim(ID, "inconclusive", "rigorous", f"the stored plan at vertex {list(key)} fails the rigorous "
+                         f"check at {chk.worst}")
+        worst = min(worst, chk.min_slack)
+    return claim(ID, "pass", "rigorous", f"verified plans at all {len(plans)} vertices of B0 ⊇ T(X0 ⊕ E) ⊕ [−r̄, r̄] "
+                                          f"(smallest slack {worst:.3g})")

@@ -1,0 +1,20 @@
+"""Claim ``nesting`` (empirical, from the campaign): reach sets at k+1 inside those at k, support values non-increasing and capped, input boxes growing."""
+
+from ._campaign import no_campaign, witness
+from .base import claim
+
+ID = "nesting"
+
+
+def check(ctx):
+    if no_campaign(ctx):
+        return claim(ID, "inconclusive", "empirical", "no campaign ran (the design is refused)")
+    c = ctx.campaign
+    bad = int(c.get("nesting_violations", 0))
+    runs, steps = c.get("runs"), c.get("steps")
+    if bad:
+        return claim(ID, "fail", "empirical", f"{bad} violation(s) in {runs} runs x {steps} steps", witness(ctx, "nesting"))
+    extra = ""
+    if ID == "recursive_feasibility":
+        extra = f"; {c.get('fallbacks', 0)} fallback(s) to the verified candidate, {c.get('infeasible', 0)} QP(s) infeasible or rejected"
+    return claim(ID, "pass", "empirical", f"reach sets at k+1 inside those at k, support values non-increasing and capped, input boxes growing: no violation in {runs} runs x {steps} steps" + extra)

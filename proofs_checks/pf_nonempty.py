@@ -1,0 +1,37 @@
+"""Claim ``pf_nonempty``: P_f has a Chebyshev ball of verified positive radius and contains the
+origin in its interior; and the stored P_f lies inside ``C_p ⊖ D_N Ŵ_max`` (each row's offset at
+most C_p's minus a rigorous upper bound of the disturbance's support)."""
+
+import numpy as np
+
+from verifiedrmpc.sets import rigor
+
+from .base import claim
+from .cp_invariant import disturbance
+
+ID = "pf_nonempty"
+
+
+def check(ctx):
+    if ctx.missing("P_f", "C_p"):
+        reason = "; ".join(ctx.design.reasons) or "no terminal set"
+        return claim(ID, "inconclusive", "rigorous", f"no P_f: {reason}")
+    d = ctx.design
+    P, C = d.sets["P_f"], d.sets["C_p"]
+    if P.A.shape != C.A.shape or np.any(P.A != C.A):
+        return claim(ID, "inconclusive", "rigorous", "P_f does not have C_p's rows")
+    h = np.asarray(disturbance(ctx).support_upper(C.A), dtype=float)
+    if not np.all(P.b <= rigor.dn(C.b - h)):
+        return claim(ID, "fail", "rigorous", "a row of P_f is looser than C_p ⊖ D_N Ŵ_max",
+                     witness={"row": int(np.argmax(P.b - (C.b - h)))})
+    center, r = P.chebyshev_ball()
+    if center is None:
+        return claim(ID, "inconclusive", "rigorous", "no Chebyshev ball of P_f was found")
+    r_ver = P.verified_inner_radius(center)
+    r0 = P.verified_inner_radius(np.zeros(P.dim))
+    if r_ver > 0 and r0 > 0:
+        return claim(ID, "pass", "rigorous", f"P_f ⊆ C_p ⊖ D_N Ŵ_max; verified inscribed ball of radius {r_ver:.4g}; "
+                                              f"a ball of radius {r0:.4g} about 0 lies in P_f")
+    if r0 < 0:
+        return claim(ID, "fail", "rigorous", "the origin violates a row of P_f", witness={"point": [0.0] * P.dim})
+    return claim(ID, "inconclusive", "rigorous", f"verified inner radii {r_ver:.3g} (centre), {r0:.3g} (origin)")

@@ -1,0 +1,24 @@
+"""Claim ``stability`` (empirical, Theorem 2): the true ``z_k`` of every run enters the
+z-projection of ``C_p`` (the terminal controller's robust invariant set) and stays there; the
+entry step of each run is reported."""
+
+from ._campaign import no_campaign
+from .base import claim
+
+ID = "stability"
+
+
+def check(ctx):
+    if no_campaign(ctx):
+        return claim(ID, "inconclusive", "empirical", "no campaign ran (the design is refused)")
+    runs = ctx.campaign.get("per_run", [])
+    entries = [r.get("stability_entry_step") for r in runs]
+    missing = [r for r in runs if r.get("stability_entry_step") is None]
+    if missing:
+        r = missing[0]
+        return claim(ID, "fail", "empirical", f"{len(missing)} run(s) did not enter proj_z(C_p) and stay",
+                     {"run": r.get("index"), "seed": r.get("seed"), "strategy": r.get("strategy")},
+                     entry_steps=entries)
+    worst = max(entries) if entries else None
+    return claim(ID, "pass", "empirical", f"every run entered proj_z(C_p) and stayed; latest entry at step {worst}",
+                 entry_steps=entries)
