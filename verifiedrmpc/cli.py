@@ -1,4 +1,4 @@
-"""Command line: ``verifiedrmpc plants | derive``, ``verifiedrmpc --version``.
+"""Command line: ``verifiedrmpc plants | derive | simulate | certify | tune``, ``verifiedrmpc --version``.
 
 Exit status: 0 success, 1 certificate refused, 2 bad input or usage, always with one line on
 standard error and never a traceback (set ``VERIFIEDRMPC_DEBUG=1`` to see one for internal
@@ -16,6 +16,7 @@ import json
 import math
 import os
 import sys
+import tempfile
 
 from .errors import VerifiedRMPCError
 
@@ -48,7 +49,42 @@ def _parser():
     d = sub.add_parser("derive", help="print the derived feedback linearization of a plant and check it on X + E")
     d.add_argument("plant", help="embedded plant name or path to a TOML plant file")
     d.add_argument("--json", metavar="FILE", help="also write the derivation as JSON")
+    s = sub.add_parser("simulate", help="one closed-loop run of the RMPC controller on the true plant")
+    s.add_argument("plant", help="embedded plant name or path to a TOML plant file")
+    s.add_argument("--steps", type=_positive, default=80, metavar="K", help="control steps (default 80)")
+    s.add_argument("--noise", default="adversarial", metavar="S",
+                   help="estimation-error strategy: uniform, vertex, bang-bang, bias, adversarial (default)")
+    s.add_argument("--seed", type=int, default=1, metavar="N", help="random seed (default 1)")
+    s.add_argument("--json", metavar="FILE", help="write the trace as JSON")
+    c = sub.add_parser("certify", help="certify a plant: rigorous claims, adversarial campaign, JSON certificate "
+                                       "and HTML report")
+    c.add_argument("plant", nargs="?", default="manipulator",
+                   help="embedded plant name or path to a TOML plant file (default: manipulator)")
+    c.add_argument("--json", metavar="FILE", help="certificate path (default reports/<plant>.json)")
+    c.add_argument("--html", metavar="FILE", help="report path (default reports/<plant>.html)")
+    c.add_argument("--runs", type=_positive, default=64, metavar="R", help="campaign runs (default 64)")
+    c.add_argument("--steps", type=_positive, default=100, metavar="K", help="steps per run (default 100)")
+    c.add_argument("--seed", type=int, default=0, metavar="N", help="campaign seed (default 0)")
+    c.add_argument("--workers", type=_positive, default=None, metavar="W",
+                   help="parallel worker processes (default: all cores)")
+    c.add_argument("--scheduler", metavar="ADDRESS", help="run the campaign on this Dask scheduler")
+    c.add_argument("--backend", choices=("fast", "mpmath"), default="fast",
+                   help="interval backend of the design and the rigorous claims (default fast)")
+    t = sub.add_parser("tune", help="search LQR weights for margin and print a [controller] block")
+    t.add_argument("plant", help="embedded plant name or path to a TOML plant file")
+    t.add_argument("--candidates", type=_positive, default=48, metavar="C", help="weight candidates (default 48)")
+    t.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
     return p
+
+
+def _positive(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, found {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, found {value}")
+    return value
 
 
 def _vector_lines(name, v, indent="  "):
@@ -193,13 +229,29 @@ def _finite_json(value):
     return value
 
 
-def _write_json(path, data):
+def write_atomic(path, text):
+    """Write ``text`` to ``path`` atomically: a temporary file in the same directory, flushed and
+    synced, then renamed over the target (an interrupted run leaves the old file or none)."""
+    target = os.path.abspath(path)
+    directory = os.path.dirname(target) or "."
+    tmp = None
     try:
-        with open(path, "w", encoding="utf-8") as fh:
-            json.dump(_finite_json(data), fh, indent=2, allow_nan=False)
-            fh.write("\n")
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.basename(target), dir=directory)
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, target)
+        tmp = None
     except OSError as exc:
         raise UsageError(f"cannot write {path}: {exc.strerror}") from None
+    finally:
+        if tmp is not None and os.path.exists(tmp):
+            os.unlink(tmp)
+
+
+def _write_json(path, data):
+    write_atomic(path, json.dumps(_finite_json(data), indent=2, allow_nan=False) + "\n")
 
 
 def _cmd_plants(args, out):
@@ -225,7 +277,118 @@ def _cmd_derive(args, out):
     return EXIT_OK
 
 
-COMMANDS = {"plants": _cmd_plants, "derive": _cmd_derive}
+def _progress_printer():
+    """Stage messages on standard error (one line each) when it is a terminal or CI wants logs."""
+    def say(text):
+        print(f"  {text}", file=sys.stderr, flush=True)
+    return say
+
+
+def _refusal_lines(design):
+    lines = [f"design refused: {reason}" for reason in design.reasons]
+    if design.margins:
+        lines.append("margin table (what each tightening term uses of each row; slack after the terminal tail):")
+        lines += _margin_lines(design.margins)
+    return lines
+
+
+def _margin_lines(rows):
+    head = f"  {'row':22s} {'available':>10s} {'E_tilde':>9s} {'sum L W':>9s} {'sum KL W':>9s} {'tail':>9s} {'slack':>9s}"
+    out = [head]
+    for r in rows:
+        out.append(f"  {r['row']:22s} {r['available']:10.4g} {r['E_tilde']:9.3g} {r['sum_L_W_hat']:9.3g} "
+                   f"{r['sum_KL_W_hat']:9.3g} {r.get('terminal_tail', 0.0):9.3g} {r['slack']:9.3g}")
+    return out
+
+
+def _cmd_simulate(args, out):
+    if args.json:
+        _check_output_path(args.json)
+    from .plant import load_plant
+    from .rmpc import Controller, design
+    from .sim import STRATEGIES, run_closed_loop, trace_json
+    from .sim import analysis
+    if args.noise not in STRATEGIES:
+        raise UsageError(f"--noise: expected one of {', '.join(STRATEGIES)}, found {args.noise!r}")
+    plant = load_plant(args.plant)
+    d = design(plant, progress=_progress_printer())
+    if not d.ok:
+        print("\n".join(_refusal_lines(d)), file=out)
+        return EXIT_REFUSED
+    from tqdm import tqdm
+    with tqdm(total=args.steps, desc="simulate", unit="step", file=sys.stderr, disable=None) as bar:
+        rec = run_closed_loop(d, Controller(d), args.steps, args.noise, args.seed, progress=lambda k: bar.update(1))
+    trace = trace_json(d, rec)
+    if args.json:
+        _write_json(args.json, trace)
+    feas = analysis.recursive_feasibility(rec, d)
+    cons = analysis.constraints(rec, d)
+    X = d.sets["X"]
+    xs = [x for x in rec["x"]] + [p for pts in rec["between"] for p in pts]
+    import numpy as np
+    margin = float(np.min([np.min(np.minimum(np.asarray(X.upper) - x, x - np.asarray(X.lower))) for x in xs]))
+    times = np.asarray(rec["step_time_s"]) * 1e3
+    print(f"{plant.name}: {len(rec['u'])} steps ({args.noise} noise, seed {args.seed}); QP infeasible or rejected "
+          f"{feas['qp_infeasible_or_rejected']}, fallbacks {feas['fallbacks']}, steps without a verified input "
+          f"{feas['violations']}; worst state margin to X {margin:.4g} (violations {cons['violations']}); "
+          f"median step {np.median(times):.2f} ms", file=out)
+    return EXIT_OK if feas["violations"] == 0 and cons["violations"] == 0 else EXIT_REFUSED
+
+
+def _claims_table(claims):
+    lines = [f"  {'claim':22s} {'kind':10s} {'status':14s} detail"]
+    for c in claims:
+        detail = " ".join(str(c["detail"]).split())
+        if len(detail) > 110:
+            detail = detail[:107] + "..."
+        lines.append(f"  {c['id']:22s} {c['kind']:10s} {c['status']:14s} {detail}")
+    return lines
+
+
+def _cmd_certify(args, out):
+    from .plant import load_plant
+    plant = load_plant(args.plant)
+    json_path = args.json or os.path.join("reports", f"{plant.name}.json")
+    html_path = args.html or os.path.join("reports", f"{plant.name}.html")
+    for path, default in ((json_path, args.json is None), (html_path, args.html is None)):
+        if default:
+            os.makedirs(os.path.dirname(path), exist_ok=True)
+        _check_output_path(path)
+    if args.scheduler:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise UsageError("--scheduler needs the optional Dask extra: pip install 'verifiedrmpc[dask]'") from None
+    from proofs_checks import certify
+    cert = certify(plant, runs=args.runs, steps=args.steps, seed=args.seed, workers=args.workers,
+                   scheduler=args.scheduler, backend=args.backend, progress=_progress_printer(),
+                   argv=["verifiedrmpc"] + list(sys.argv[1:]))
+    print(f"plant: {plant.name} ({plant.constraints}-time constraint semantics, backend {args.backend})", file=out)
+    print("\n".join(_claims_table(cert["claims"])), file=out)
+    if cert["design"]["status"] != "ok":
+        print("\n".join(f"design refused: {r}" for r in cert["design"]["reasons"]), file=out)
+        if cert["design"]["margins"]:
+            print("margin table:", file=out)
+            print("\n".join(_margin_lines(cert["design"]["margins"])), file=out)
+    _write_json(json_path, cert)
+    from .report import render_report
+    write_atomic(html_path, render_report(cert))
+    print(f"verdict: {cert['verdict_text']}", file=out)
+    print(f"certificate: {json_path}; report: {html_path}", file=out)
+    return EXIT_OK if cert["verdict"] == "certified" else EXIT_REFUSED
+
+
+def _cmd_tune(args, out):
+    from .plant import load_plant
+    from .rmpc.tune import controller_block, tune
+    plant = load_plant(args.plant)
+    result = tune(plant, candidates=args.candidates, seed=args.seed, progress=_progress_printer())
+    print(controller_block(plant, result), file=out)
+    return EXIT_OK if result["worst_slack_fraction"] > 0 else EXIT_REFUSED
+
+
+COMMANDS = {"plants": _cmd_plants, "derive": _cmd_derive, "simulate": _cmd_simulate, "certify": _cmd_certify,
+            "tune": _cmd_tune}
 
 
 def main(argv=None, out=None):
