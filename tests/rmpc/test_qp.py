@@ -378,6 +378,38 @@ def test_warm_starts_give_the_same_answer(manipulator_cp):
     assert statuses.count("optimal") >= 100
 
 
+def test_shifted_working_set_moves_rows_one_stage(manipulator_cp):
+    """A large initial state makes a state row (j = 8) and input rows (j = 0, 1) active; the
+    shifted working set maps state row (j, r) -> (j-1, r), input row (j, r) ->
+    (j-1, r), keeps terminal rows — checked against the row arithmetic written out here."""
+    _, data, zmax, vmax = manipulator_cp
+    mpc = CondensedMPC(*data)
+    N, rZ, rV = 10, 8, 2
+    g = np.tile(np.r_[zmax, zmax], (N, 1))
+    res = mpc.solve(np.array([0.35, 0.1, -1.5, 0.9]), g, np.full((N, 2), vmax))
+    assert res.status == "optimal"
+    ws, shifted = mpc.working_set(), mpc.working_set(shift=True)
+    assert ws[:N * rZ].any() and ws[N * rZ:N * (rZ + rV)].any()      # state and input rows active
+    expected = np.zeros_like(ws)
+    for i in np.flatnonzero(ws):
+        if i < N * rZ:                                  # state row of time j = i // rZ + 1
+            j, r = divmod(i, rZ)
+            if j >= 1:
+                expected[(j - 1) * rZ + r] = True
+        elif i < N * (rZ + rV):                         # input row of time j
+            j, r = divmod(i - N * rZ, rV)
+            if j >= 1:
+                expected[N * rZ + (j - 1) * rV + r] = True
+        else:
+            expected[i] = True
+    np.testing.assert_array_equal(shifted, expected)
+    # ... and a warm start from it gives the same answer at the next step
+    z1 = res.z_bar[1]
+    again = mpc.solve(z1, g, np.full((N, 2), vmax), warm="shift")
+    cold = CondensedMPC(*data).solve(z1, g, np.full((N, 2), vmax))
+    np.testing.assert_allclose(again.v, cold.v, rtol=0, atol=1e-9 * (1 + np.abs(cold.v).max()))
+
+
 def test_warm_start_from_a_plan_of_the_wrong_shape_is_refused(manipulator):
     _, data = manipulator
     mpc = CondensedMPC(*data)

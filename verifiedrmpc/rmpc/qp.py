@@ -424,6 +424,19 @@ class CondensedMPC:
         self._rhs -= self._Sz                               # − S ẑ
         return bool(np.isfinite(self._wz).all() and np.isfinite(self._rhs).all())
 
+    def working_set(self, shift=False):
+        """The rows in DAQP's working set at the end of the last solve (a bool mask in the row
+        order of the class; all False after a non-optimal solve or with Clarabel).
+
+        With ``shift``, moved one stage earlier, as for the next step of Algorithm 1: state
+        row ``(j, r)`` becomes ``(j−1, r)`` (the ``j = 1`` rows leave the QP), input row
+        ``(j, r)`` becomes ``(j−1, r)``, terminal rows stay; the new last state and input rows
+        start inactive.
+        """
+        if not shift:
+            return self._active_ext[:-1].copy()
+        return np.take(self._active_ext, self._shift_src)
+
     def _initial_working_set(self, warm):
         """DAQP's initial working set for ``warm`` (see :meth:`solve`), as a bool mask."""
         if warm is None:
