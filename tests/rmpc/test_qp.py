@@ -438,8 +438,9 @@ def test_infeasible_is_never_reported_optimal(solver):
 
 
 def test_solver_limits_are_not_optimal(manipulator_cp):
-    """An iteration limit too small to finish, and Clarabel's tolerances loosened so far that its
-    "Solved" leaves visible row residuals: neither may come back as "optimal"."""
+    """An iteration limit too small to finish, and DAQP's primal tolerance loosened so far that
+    its "optimal" leaves row residuals of 1e-4: none may come back as "optimal" without the
+    backup; with it, Clarabel decides and the result says so."""
     _, data, zmax, vmax = manipulator_cp
     rng = np.random.default_rng(15)
     z_hat = np.array([0.35, -0.3, 1.5, -1.5])
@@ -452,15 +453,16 @@ def test_solver_limits_are_not_optimal(manipulator_cp):
     assert res.status == "inaccurate" and "iteration limit" in res.message, res.message
     short = CondensedMPC(*data, solver="clarabel", solver_options={"max_iter": 2}).solve(z_hat, g, h)
     assert short.status == "inaccurate", short.message
-    # with the backup (the default behind DAQP), Clarabel decides and says so
-    backed = CondensedMPC(*data, solver="daqp", solver_options={"iter_limit": 2}).solve(z_hat, g, h)
-    assert backed.status == "optimal" and backed.solver == "clarabel", backed.message
-    assert "iteration limit" in backed.message
-    np.testing.assert_allclose(backed.v, full.v, rtol=0, atol=V_TOL["clarabel"] * (1 + np.abs(full.v).max()))
-    loose = CondensedMPC(*data, solver="clarabel",
-                         solver_options={k: 1e-1 for k in ("tol_feas", "tol_gap_abs", "tol_gap_rel")})
+    loose = CondensedMPC(*data, solver="daqp", solver_options={"primal_tol": 1e-2}, backup=None)
     res = loose.solve(z_hat, g, h)
-    assert res.status != "optimal" or res.max_violation <= ROW_TOL
+    assert res.status == "inaccurate" and "downgraded" in res.message, res.message
+    assert res.max_violation > 1e-5 and res.v is not None
+    # with the backup (the default behind DAQP), Clarabel decides and says so
+    for options in ({"iter_limit": 2}, {"primal_tol": 1e-2}):
+        backed = CondensedMPC(*data, solver="daqp", solver_options=options).solve(z_hat, g, h)
+        assert backed.status == "optimal" and backed.solver == "clarabel", backed.message
+        np.testing.assert_allclose(backed.v, full.v, rtol=0,
+                                   atol=V_TOL["clarabel"] * (1 + np.abs(full.v).max()))
     with pytest.raises(ValueError, match="unknown DAQP settings"):
         CondensedMPC(*data, solver_options={"max_iter": 2})
     with pytest.raises(ValueError, match="backup: expected None or a solver other than"):

@@ -31,12 +31,26 @@ Solvers and the default
   sparse CSC data, set up once (presolve off, so that ``update(q=…, b=…)`` is allowed).
   Interior-point methods cannot be warm started; ``warm`` is ignored.
 
-The default is DAQP, by measurement (``benchmarks/qp_bench.py``, manipulator, N = 10, a
-116-facet terminal set, 1000 closed-loop steps): DAQP's median is about 0.03 ms warm
-(0.04 ms cold) against about 1 ms for Clarabel, and on the ≥ 200 random test QPs both
-agree with the CVXPY reference to the same accuracy (DAQP's residuals are rounding level,
-Clarabel's are at its 1e-9 tolerances).  DAQP is therefore about 30 times faster with no loss of
-accuracy; Clarabel stays available as an independent second solver.
+The default is DAQP, by measurement (``benchmarks/qp_bench.py``: the manipulator, N = 10, box
+Z and V, a 116-facet maximal-RPI terminal set, margin 1e-6, 1200 closed-loop steps started near
+the edge of the feasible region, 59 % of them with an active row; a 2-core Xeon): median
+0.026 ms per solve for DAQP (p99 0.03 ms, 1.9 iterations) against 1.1 ms for Clarabel
+(13 iterations), both "optimal" on every step.  Against CVXPY + Clarabel at tolerances 1e-12
+(60 steps) DAQP's plans agree to 2e-11 relative and its costs to 2e-13, Clarabel's to 4e-7 and
+2e-11; DAQP's worst residual of a margined row is at rounding level (1e-16 relative), so it
+meets the accuracy bar with no loss against Clarabel and is about 40 times faster (N = 20:
+0.031 ms, growth 1.2).  CVXPY rebuilding the uncondensed QP takes about 37 ms per step.
+
+Warm starts do not pay on these QPs: their optimal working sets are small (about two rows), and
+a dual active-set method starting from the empty set (the unconstrained optimum) reaches them in
+as few iterations as from the shifted or previous working set (measured: 1.9 iterations cold,
+2.3 shifted, 2.3 hot).  ``warm=None`` is therefore the recommended default; the warm modes are
+kept for QPs with larger active sets.
+
+References
+----------
+J. M. Maciejowski, *Predictive Control with Constraints*, Prentice Hall, 2002, §3.1-3.2
+(the condensed, "dense", formulation of a linear MPC QP).
 """
 
 import time
@@ -386,6 +400,7 @@ class CondensedMPC:
         self._rhs = np.zeros(n_rows)
         self._scale = np.zeros(n_rows)
         self._tmp = np.zeros(n_rows)
+        self._tmp2 = np.zeros(n_rows)
         self._z = np.zeros(n)
         nz = (N + 2) * n
         self._W = np.ascontiguousarray(np.vstack([S, self.F_x, Phi, self.C]))
@@ -397,6 +412,7 @@ class CondensedMPC:
         self._Gx, self._Hx, self._Gammax = np.split(self._mx, np.cumsum([n_rows, n_var]))
         self._active_ext = np.zeros(n_rows + 1, dtype=bool)   # last working set, + a False
         self._mask = np.zeros(n_rows, dtype=bool)
+        self._hot_ok = False
         self._g_shape, self._h_shape = (N, rZ), (N, rV)
         self._backend = _BACKENDS[solver](self.H, G, dict(solver_options or {}))
         self.backup = backup
@@ -442,8 +458,8 @@ class CondensedMPC:
         if warm is None:
             return None
         if isinstance(warm, str):
-            if warm == "hot":
-                return "hot"
+            if warm == "hot":                       # DAQP's own state, if it ended optimal
+                return "hot" if self._hot_ok else None
             if warm == "shift":
                 return np.take(self._active_ext, self._shift_src, out=self._mask)
             raise ValueError(f"warm: expected None, 'hot', 'shift' or a plan, got {warm!r}")
@@ -453,7 +469,8 @@ class CondensedMPC:
                                  f"got {plan.shape}")
         np.dot(self.G, plan.reshape(-1), out=self._tmp)
         np.subtract(self._rhs, self._tmp, out=self._tmp)    # slack of each row at the plan
-        np.less_equal(self._tmp, WARM_ACTIVE * self._scale, out=self._mask)
+        np.multiply(self._scale, WARM_ACTIVE, out=self._tmp2)
+        np.less_equal(self._tmp, self._tmp2, out=self._mask)
         if np.count_nonzero(self._mask) > self.n_var:      # more than a vertex: start cold
             return None
         return self._mask
@@ -472,10 +489,15 @@ class CondensedMPC:
         margin : float, >= 0
             Relative margin: every row's right-hand side is lowered by
             ``margin · (‖row_i‖₂ + |rhs_i|)`` (:func:`row_margins`; ``row_i`` is the uncondensed
-            row — of ``F_Z``, ``F_V`` or ``A_P`` — and ``rhs_i`` its entry of ``g``, ``h``, ``b_P``).
+            row — of ``F_Z``, ``F_V`` or ``A_P`` — and ``rhs_i`` its entry of ``g``, ``h``,
+            ``b_P``).  With ``margin`` above :data:`OPTIMAL_VIOLATION` (e.g. 1e-6), an
+            "optimal" plan satisfies every unmargined row with float slack of at least
+            ``(margin − OPTIMAL_VIOLATION) · (‖row_i‖ + |rhs_i|)``, which is what the caller's
+            outward-rounded check needs.
         warm : None, "hot", "shift" or (N+1, m) array
             DAQP's initial working set: None — empty (cold start, result independent of
-            history); ``"hot"`` — the working set of this object's previous solve (same rows);
+            history; recommended, see the module docstring); ``"hot"`` — the working set of
+            this object's previous solve (same rows; cold if that solve did not end optimal);
             ``"shift"`` — that working set moved one stage earlier (the rows of time ``j+1``
             become those of time ``j``, terminal rows kept): the natural start at the next step
             of Algorithm 1; a plan — the rows active (relative slack ≤ :data:`WARM_ACTIVE`) at
@@ -499,19 +521,25 @@ class CondensedMPC:
             iters += more
             message += f"; warm start not optimal, repeated cold: {cold}"
         self._active_ext[:-1] = False if working is None else working
+        self._hot_ok = working is not None
         solver = self.solver
+        status, violation, message = self._residual_check(status, x, message)
         if status != "optimal" and self._backup is not None:
             b_status, b_x, more, _, b_message = self._backup.solve(self._f, self._rhs, None)
             iters += more
+            b_status, b_violation, b_message = self._residual_check(b_status, b_x, b_message)
             message += f"; backup {b_message}"
             if b_status in ("optimal", "infeasible"):      # conclusive: the backup decides
-                status, x, solver = b_status, b_x, self._backup.name
-        return self._result(status, x, iters, message, t0, solver)
+                status, x, violation, solver = b_status, b_x, b_violation, self._backup.name
+            elif x is not None:
+                self._residual_check(status, x, "")        # restore the products of x
+        return self._result(status, x, violation, iters, message, t0, solver)
 
-    def _result(self, status, x, iters, message, t0, solver):
+    def _residual_check(self, status, x, message):
+        """Write ``M x`` (``G x``, ``H x``, ``Gamma x``) and the relative row residuals; downgrade
+        an "optimal" whose largest residual exceeds :data:`OPTIMAL_VIOLATION`."""
         if x is None:
-            return QPResult(status, None, None, float("nan"), int(iters), time.perf_counter() - t0,
-                            solver, message=message)
+            return status, float("nan"), message
         np.dot(self._M, x, out=self._mx)                    # G v, H v, Gamma v
         np.subtract(self._Gx, self._rhs, out=self._tmp)
         self._tmp /= self._scale
@@ -519,6 +547,13 @@ class CondensedMPC:
         if status == "optimal" and not violation <= OPTIMAL_VIOLATION:
             status = "inaccurate"
             message += f"; downgraded: relative row residual {violation:.3g} > {OPTIMAL_VIOLATION:g}"
+        return status, violation, message
+
+    def _result(self, status, x, violation, iters, message, t0, solver):
+        """The result object; ``M x`` must have been written for this ``x``."""
+        if x is None:
+            return QPResult(status, None, None, float("nan"), int(iters), time.perf_counter() - t0,
+                            solver, message=message)
         cost = float(0.5 * (x @ self._Hx) + self._f @ x + self._z @ self._Cz)
         z_bar = (self._Phiz + self._Gammax).reshape(self.N + 2, self.n)
         return QPResult(status, x.reshape(self.N + 1, self.m), z_bar, cost, int(iters),
