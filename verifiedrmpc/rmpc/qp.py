@@ -53,6 +53,7 @@ J. M. Maciejowski, *Predictive Control with Constraints*, Prentice Hall, 2002, �
 (the condensed, "dense", formulation of a linear MPC QP).
 """
 
+import math
 import time
 from dataclasses import dataclass
 
@@ -87,8 +88,6 @@ CLARABEL_MAX_ITER = 200
 WARM_ACTIVE = 1e-6
 #: DAQP's infinity (its ``DAQP_INF``), used for the absent lower bounds.
 _DAQP_INF = 1e30
-
-_STATUSES = ("optimal", "infeasible", "inaccurate", "error")
 
 
 @dataclass(frozen=True)
@@ -195,7 +194,6 @@ class _DaqpBackend:
 
     def __init__(self, H, G, options):
         import daqp
-        self._daqp = daqp
         n_rows, n_var = G.shape
         self._H = np.ascontiguousarray(H)
         self._G = np.ascontiguousarray(G)
@@ -203,6 +201,7 @@ class _DaqpBackend:
         self._bl = np.full(n_rows, -_DAQP_INF)
         self._sense = np.zeros(n_rows, dtype=np.intc)
         self._cold = np.zeros(n_rows, dtype=np.intc)
+        self._working = np.zeros(n_rows, dtype=bool)
         self._model = daqp.Model()
         flag, _ = self._model.setup(self._H, np.zeros(n_var), self._G, self._bu, self._bl,
                                     self._sense)
@@ -225,9 +224,9 @@ class _DaqpBackend:
             np.copyto(self._sense, active, casting="unsafe")
             self._model.update(f=f, bupper=rhs, sense=self._sense)
         x, _, flag, info = self._model.solve()
-        lam = info["lam"]
         if flag == 1:
-            return "optimal", x, info["iterations"], lam != 0, "DAQP exit 1 (optimal)"
+            np.not_equal(info["lam"], 0.0, out=self._working)
+            return "optimal", x, info["iterations"], self._working, "DAQP exit 1 (optimal)"
         if flag == -1:
             return "infeasible", None, info["iterations"], None, "DAQP exit -1 (infeasible)"
         text = {2: "soft optimal", -2: "cycling", -3: "unbounded", -4: "iteration limit",
@@ -246,7 +245,6 @@ class _ClarabelBackend:
     def __init__(self, H, G, options):
         import clarabel
         import scipy.sparse as sp
-        self._cl = clarabel
         settings = clarabel.DefaultSettings()
         settings.verbose = False
         settings.presolve_enable = False          # data updates need it off
@@ -320,7 +318,7 @@ class CondensedMPC:
         "infeasible") its answer is taken, else the first solver's stands.  ``"auto"``:
         Clarabel behind DAQP, none behind Clarabel.  DAQP can cycle on infeasible QPs and,
         at a tight primal tolerance, call a feasible QP without interior infeasible; an
-        interior-point method with a homogeneous embedding decides both cases independently.
+        interior-point method with a homogeneous embedding decides both cases by other means.
 
     Notes
     -----
@@ -438,7 +436,9 @@ class CondensedMPC:
         np.multiply(self._scale, -margin, out=self._rhs)
         self._rhs += self._rhs0                             # rhs0 − margin·scale
         self._rhs -= self._Sz                               # − S ẑ
-        return bool(np.isfinite(self._wz).all() and np.isfinite(self._rhs).all())
+        # one finiteness test without temporaries: a nan or inf anywhere makes the sum non-finite
+        # (so would finite data beyond 1e307, which no MPC problem has)
+        return math.isfinite(self._wz.sum() + self._rhs.sum())
 
     def working_set(self, shift=False):
         """The rows in DAQP's working set at the end of the last solve (a bool mask in the row
