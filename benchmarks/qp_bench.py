@@ -81,37 +81,36 @@ def closed_loop_steps(N, n_steps, seed=0, episode=15):
     return d, data, steps[:n_steps]
 
 
-def _time_solver(mpc, steps, warm=None):
-    """Per-call wall times (s) of ``mpc.solve`` over the steps, with results."""
-    times, results = [], []
-    for z, g, h in steps:
-        t0 = time.perf_counter()
-        res = mpc.solve(z, g, h, margin=MARGIN, warm=warm)
-        times.append(time.perf_counter() - t0)
-        results.append(res)
-    return times, results
-
-
 def _solver_figures(data, steps, repeats=1):
-    """Median and p99 (ms), iterations, statuses and active rows of each solver (and DAQP's warm
-    variants) on the same steps; the median over ``repeats`` passes is kept per step."""
-    figures = {}
+    """Per-step times of each solver (and of DAQP's warm variants) on the same steps: the
+    variants are interleaved step by step, the whole sequence is run ``repeats`` times, and each
+    step keeps its best time (the machine may be shared; interference only adds time).  Returns
+    median and p99 over the steps (ms), mean iterations, statuses, and how often the backup
+    produced the result."""
     variants = [(s, None) for s in QP_SOLVERS] + [("daqp", "shift"), ("daqp", "hot")]
-    for solver, warm in variants:
-        mpc = CondensedMPC(*data, solver=solver)
+    names = [s if w is None else f"{s}/{w}" for s, w in variants]
+    solvers = [CondensedMPC(*data, solver=s) for s, _ in variants]
+    for mpc in solvers:
         mpc.solve(*steps[0], margin=MARGIN)                 # warm-up (first-call costs)
-        per_step = []
-        for _ in range(repeats):
-            times, results = _time_solver(mpc, steps, warm)
-            per_step.append(times)
-        t = np.median(np.array(per_step), axis=0) * 1e3
+    times = np.full((len(variants), repeats, len(steps)), np.inf)
+    results = [[None] * len(steps) for _ in variants]
+    for rep in range(repeats):
+        for i, (z, g, h) in enumerate(steps):
+            for k, (mpc, (_, warm)) in enumerate(zip(solvers, variants)):
+                t0 = time.perf_counter()
+                res = mpc.solve(z, g, h, margin=MARGIN, warm=warm)
+                times[k, rep, i] = time.perf_counter() - t0
+                results[k][i] = res
+    figures = {}
+    for k, (name, (solver, _)) in enumerate(zip(names, variants)):
+        t = times[k].min(axis=0) * 1e3
         statuses = {}
-        for r in results:
+        for r in results[k]:
             statuses[r.status] = statuses.get(r.status, 0) + 1
-        figures[solver if warm is None else f"{solver}/{warm}"] = dict(
-            median=float(np.median(t)), p99=float(np.percentile(t, 99)),
-            iterations=float(np.mean([r.iterations for r in results])), statuses=statuses,
-            results=results, backup=sum(r.solver != solver for r in results))
+        figures[name] = dict(median=float(np.median(t)), p99=float(np.percentile(t, 99)),
+                             iterations=float(np.mean([r.iterations for r in results[k]])),
+                             statuses=statuses, results=results[k],
+                             backup=sum(r.solver != solver for r in results[k]))
     return figures
 
 
@@ -155,10 +154,11 @@ def _active_fraction(data, steps):
     return float(np.mean(active))
 
 
-def _notes(N, steps, data, figures, active):
+def _notes(N, steps, data, figures, active, repeats):
     f, default = figures, DEFAULT_QP_SOLVER
     other = [s for s in QP_SOLVERS if s != default][0]
-    return (f"median over {len(steps)} closed-loop steps (episodes of 15 from near the edge of the "
+    return (f"median over {len(steps)} closed-loop steps, best of {repeats} interleaved runs per step "
+            f"(episodes of 15 from near the edge of the "
             f"feasible region; manipulator, N = {N}, box Z and V, {data[8].shape[0]}-facet C_p "
             f"terminal set, margin {MARGIN:g}; {100 * active:.0f} % of the steps with an active row); "
             f"default {default}, cold: p99 {f[default]['p99']:.3f} ms, "
@@ -182,7 +182,7 @@ def bench_qp(quick=False):
         _, data, steps = closed_loop_steps(N, n_steps, seed=N)
         figures = _solver_figures(data, steps, repeats)
         medians[N] = figures[DEFAULT_QP_SOLVER]["median"]
-        notes = _notes(N, steps, data, figures, _active_fraction(data, steps))
+        notes = _notes(N, steps, data, figures, _active_fraction(data, steps), repeats)
         if N == 20:
             out["qp_solve_ms_N20"] = metric(medians[20], "ms", baseline=medians[10],
                                             ratio=medians[20] / medians[10],

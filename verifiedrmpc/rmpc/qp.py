@@ -14,8 +14,10 @@ Nothing here is a certificate.  A float solution is never trusted by itself: the
 the plan with outward rounding, and solves against rows tightened by a relative ``margin`` so
 that a solution with small float violations still satisfies the unmargined rows.  Statuses are
 honest: ``"optimal"`` only when the solver says so *and* the float residual of every row is
-below :data:`OPTIMAL_VIOLATION`; an approximate solution or an approximate infeasibility
-certificate is ``"inaccurate"``; a proven infeasibility is ``"infeasible"``; anything else
+below :data:`OPTIMAL_VIOLATION` (relative); ``"infeasible"`` when the solver detects
+infeasibility (DAQP: a dual certificate at its tolerance, confirmed by the backup); an
+approximate solution, an approximate infeasibility certificate, cycling or a limit is
+``"inaccurate"``; anything else (unbounded, nonconvex, numerical failure, non-finite data)
 ``"error"``.
 
 Solvers and the default
@@ -29,28 +31,30 @@ Solvers and the default
 * ``"clarabel"``: Clarabel, an interior-point solver (P. J. Goulart, Y. Chen, "Clarabel: an
   interior-point solver for conic programs with quadratic objectives", 2024), direct API,
   sparse CSC data, set up once (presolve off, so that ``update(q=…, b=…)`` is allowed).
-  Interior-point methods cannot be warm started; ``warm`` is ignored.
+  Clarabel offers no warm start; ``warm`` is ignored.  It is also DAQP's *backup*: asked
+  whenever DAQP does not end "optimal" (see ``backup`` in :class:`CondensedMPC`).
 
 The default is DAQP, by measurement (``benchmarks/qp_bench.py``: the manipulator, N = 10, box
 Z and V, a 116-facet maximal-RPI terminal set, margin 1e-6, 1200 closed-loop steps started near
-the edge of the feasible region, 59 % of them with an active row; a 2-core Xeon): median
-0.026 ms per solve for DAQP (p99 0.03 ms, 1.9 iterations) against 1.1 ms for Clarabel
-(13 iterations), both "optimal" on every step.  Against CVXPY + Clarabel at tolerances 1e-12
-(60 steps) DAQP's plans agree to 2e-11 relative and its costs to 2e-13, Clarabel's to 4e-7 and
-2e-11; DAQP's worst residual of a margined row is at rounding level (1e-16 relative), so it
-meets the accuracy bar with no loss against Clarabel and is about 40 times faster (N = 20:
-0.031 ms, growth 1.2).  CVXPY rebuilding the uncondensed QP takes about 37 ms per step.
+the edge of the feasible region, 59 % of them with an active row; a shared 2-core Xeon, best of
+3 interleaved runs per step): median 0.025 ms per solve for DAQP (p99 0.04 ms, 1.9 iterations)
+against 0.9 ms for Clarabel (13 iterations), both "optimal" on every step.  Against CVXPY +
+Clarabel at tolerances 1e-12 (60 steps) DAQP's plans agree to 2e-11 relative and its costs to
+2e-13, Clarabel's to 4e-7 and 2e-11; DAQP's worst residual of a margined row is at rounding
+level (1e-16 relative).  So DAQP meets the accuracy bar, more tightly than Clarabel, and is
+about 35 times faster (N = 20: 0.034 ms, growth 1.4; Clarabel 2.1 ms).  CVXPY rebuilding the
+uncondensed QP takes 40-50 ms per step.
 
 Warm starts do not pay on these QPs: their optimal working sets are small (about two rows), and
 a dual active-set method starting from the empty set (the unconstrained optimum) reaches them in
 as few iterations as from the shifted or previous working set (measured: 1.9 iterations cold,
-2.3 shifted, 2.3 hot).  ``warm=None`` is therefore the recommended default; the warm modes are
-kept for QPs with larger active sets.
+2.3 shifted, 2.3 hot; the same time within noise).  ``warm=None`` is therefore the recommended
+default; the warm modes are kept for QPs with larger active sets.
 
 References
 ----------
-J. M. Maciejowski, *Predictive Control with Constraints*, Prentice Hall, 2002, §3.1-3.2
-(the condensed, "dense", formulation of a linear MPC QP).
+J. M. Maciejowski, *Predictive Control with Constraints*, Prentice Hall, 2002, ch. 3 (the
+condensed, "dense", formulation of a linear MPC QP).
 """
 
 import math
