@@ -20,7 +20,7 @@ from verifiedrmpc.sets import Box, Zonotope, max_rpi
 # tolerances 1e-12: an interior-point solution, its plan accurate to about 1e-9 relative on these
 # QPs (measured against DAQP, and against CVXPY + DAQP, which agree to 1e-13).  DAQP's solutions
 # are exact up to rounding on their active set; our Clarabel runs at 1e-10, which leaves plans
-# accurate to about 1e-7 relative (the cost of these QPs is dominated by its constant term, and
+# accurate to 1e-7 .. 1e-6 relative (the cost of these QPs is dominated by its constant term, and
 # an interior-point method's plan error is of the order of the square root of its cost gap).
 V_TOL = {"daqp": 1e-7, "clarabel": 1e-5}   # |v - v_ref| <= V_TOL * (1 + max|v_ref|)
 COST_RTOL = 1e-9      # |cost - cost_ref| <= COST_RTOL * (1 + |cost_ref|)
@@ -33,8 +33,8 @@ CLEAR = 1e-4
 
 # ---------------------------------------------------------------------------- helpers
 def _max_relative_slack(mpc, z_hat, g, h, margin=0.0):
-    """Independent LP oracle: max_v min_i (rhs_i - G_i v) / s_i (positive: feasible with slack),
-    capped at 1; -inf if even the relaxation is infeasible (cannot happen: t is free)."""
+    """LP oracle, independent of the QP solvers: max_v min_i (rhs_i - G_i v) / s_i over the
+    (margined) rows, capped at 1; positive means feasible with interior, negative infeasible."""
     rhs = mpc.slacks(z_hat, np.zeros((mpc.N + 1, mpc.m)), g, h)   # rhs at v = 0 (G·0 = 0)
     scale = mpc.row_norms + np.abs(np.concatenate([g.ravel(), h.ravel(), mpc.data["b_P"]]))
     rhs = rhs - margin * scale

@@ -15,7 +15,8 @@ the plan with outward rounding, and solves against rows tightened by a relative 
 that a solution with small float violations still satisfies the unmargined rows.  Statuses are
 honest: ``"optimal"`` only when the solver says so *and* the float residual of every row is
 below :data:`OPTIMAL_VIOLATION` (relative); ``"infeasible"`` when the solver detects
-infeasibility (DAQP: a dual certificate at its tolerance, confirmed by the backup); an
+infeasibility (DAQP: its dual certificate at its tolerance, replaced by the backup's verdict
+when that is conclusive); an
 approximate solution, an approximate infeasibility certificate, cycling or a limit is
 ``"inaccurate"``; anything else (unbounded, nonconvex, numerical failure, non-finite data)
 ``"error"``.
