@@ -20,7 +20,7 @@ from verifiedrmpc.sets import Box, Zonotope, max_rpi
 # tolerances 1e-12: an interior-point solution, its plan accurate to about 1e-9 relative on these
 # QPs (measured against DAQP, and against CVXPY + DAQP, which agree to 1e-13).  DAQP's solutions
 # are exact up to rounding on their active set; our Clarabel runs at 1e-10, which leaves plans
-# accurate to about 1e-7 relative (the cost of these QPs is dominated by its constant term, and
+# accurate to 1e-7 .. 1e-6 relative (the cost of these QPs is dominated by its constant term, and
 # an interior-point method's plan error is of the order of the square root of its cost gap).
 V_TOL = {"daqp": 1e-7, "clarabel": 1e-5}   # |v - v_ref| <= V_TOL * (1 + max|v_ref|)
 COST_RTOL = 1e-9      # |cost - cost_ref| <= COST_RTOL * (1 + |cost_ref|)
@@ -33,8 +33,8 @@ CLEAR = 1e-4
 
 # ---------------------------------------------------------------------------- helpers
 def _max_relative_slack(mpc, z_hat, g, h, margin=0.0):
-    """Independent LP oracle: max_v min_i (rhs_i - G_i v) / s_i (positive: feasible with slack),
-    capped at 1; -inf if even the relaxation is infeasible (cannot happen: t is free)."""
+    """LP oracle, independent of the QP solvers: max_v min_i (rhs_i - G_i v) / s_i over the
+    (margined) rows, capped at 1; positive means feasible with interior, negative infeasible."""
     rhs = mpc.slacks(z_hat, np.zeros((mpc.N + 1, mpc.m)), g, h)   # rhs at v = 0 (G·0 = 0)
     scale = mpc.row_norms + np.abs(np.concatenate([g.ravel(), h.ravel(), mpc.data["b_P"]]))
     rhs = rhs - margin * scale
@@ -378,6 +378,38 @@ def test_warm_starts_give_the_same_answer(manipulator_cp):
     assert statuses.count("optimal") >= 100
 
 
+def test_shifted_working_set_moves_rows_one_stage(manipulator_cp):
+    """A large initial state makes a state row (j = 8) and input rows (j = 0, 1) active; the
+    shifted working set maps state row (j, r) -> (j-1, r), input row (j, r) ->
+    (j-1, r), keeps terminal rows — checked against the row arithmetic written out here."""
+    _, data, zmax, vmax = manipulator_cp
+    mpc = CondensedMPC(*data)
+    N, rZ, rV = 10, 8, 2
+    g = np.tile(np.r_[zmax, zmax], (N, 1))
+    res = mpc.solve(np.array([0.35, 0.1, -1.5, 0.9]), g, np.full((N, 2), vmax))
+    assert res.status == "optimal"
+    ws, shifted = mpc.working_set(), mpc.working_set(shift=True)
+    assert ws[:N * rZ].any() and ws[N * rZ:N * (rZ + rV)].any()      # state and input rows active
+    expected = np.zeros_like(ws)
+    for i in np.flatnonzero(ws):
+        if i < N * rZ:                                  # state row of time j = i // rZ + 1
+            j, r = divmod(i, rZ)
+            if j >= 1:
+                expected[(j - 1) * rZ + r] = True
+        elif i < N * (rZ + rV):                         # input row of time j
+            j, r = divmod(i - N * rZ, rV)
+            if j >= 1:
+                expected[N * rZ + (j - 1) * rV + r] = True
+        else:
+            expected[i] = True
+    np.testing.assert_array_equal(shifted, expected)
+    # ... and a warm start from it gives the same answer at the next step
+    z1 = res.z_bar[1]
+    again = mpc.solve(z1, g, np.full((N, 2), vmax), warm="shift")
+    cold = CondensedMPC(*data).solve(z1, g, np.full((N, 2), vmax))
+    np.testing.assert_allclose(again.v, cold.v, rtol=0, atol=1e-9 * (1 + np.abs(cold.v).max()))
+
+
 def test_warm_start_from_a_plan_of_the_wrong_shape_is_refused(manipulator):
     _, data = manipulator
     mpc = CondensedMPC(*data)
@@ -406,8 +438,9 @@ def test_infeasible_is_never_reported_optimal(solver):
 
 
 def test_solver_limits_are_not_optimal(manipulator_cp):
-    """An iteration limit too small to finish, and Clarabel's tolerances loosened so far that its
-    "Solved" leaves visible row residuals: neither may come back as "optimal"."""
+    """An iteration limit too small to finish, and DAQP's primal tolerance loosened so far that
+    its "optimal" leaves row residuals of 1e-4: none may come back as "optimal" without the
+    backup; with it, Clarabel decides and the result says so."""
     _, data, zmax, vmax = manipulator_cp
     rng = np.random.default_rng(15)
     z_hat = np.array([0.35, -0.3, 1.5, -1.5])
@@ -420,15 +453,16 @@ def test_solver_limits_are_not_optimal(manipulator_cp):
     assert res.status == "inaccurate" and "iteration limit" in res.message, res.message
     short = CondensedMPC(*data, solver="clarabel", solver_options={"max_iter": 2}).solve(z_hat, g, h)
     assert short.status == "inaccurate", short.message
-    # with the backup (the default behind DAQP), Clarabel decides and says so
-    backed = CondensedMPC(*data, solver="daqp", solver_options={"iter_limit": 2}).solve(z_hat, g, h)
-    assert backed.status == "optimal" and backed.solver == "clarabel", backed.message
-    assert "iteration limit" in backed.message
-    np.testing.assert_allclose(backed.v, full.v, rtol=0, atol=V_TOL["clarabel"] * (1 + np.abs(full.v).max()))
-    loose = CondensedMPC(*data, solver="clarabel",
-                         solver_options={k: 1e-1 for k in ("tol_feas", "tol_gap_abs", "tol_gap_rel")})
+    loose = CondensedMPC(*data, solver="daqp", solver_options={"primal_tol": 1e-2}, backup=None)
     res = loose.solve(z_hat, g, h)
-    assert res.status != "optimal" or res.max_violation <= ROW_TOL
+    assert res.status == "inaccurate" and "downgraded" in res.message, res.message
+    assert res.max_violation > 1e-5 and res.v is not None
+    # with the backup (the default behind DAQP), Clarabel decides and says so
+    for options in ({"iter_limit": 2}, {"primal_tol": 1e-2}):
+        backed = CondensedMPC(*data, solver="daqp", solver_options=options).solve(z_hat, g, h)
+        assert backed.status == "optimal" and backed.solver == "clarabel", backed.message
+        np.testing.assert_allclose(backed.v, full.v, rtol=0,
+                                   atol=V_TOL["clarabel"] * (1 + np.abs(full.v).max()))
     with pytest.raises(ValueError, match="unknown DAQP settings"):
         CondensedMPC(*data, solver_options={"max_iter": 2})
     with pytest.raises(ValueError, match="backup: expected None or a solver other than"):
