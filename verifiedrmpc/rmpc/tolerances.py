@@ -10,7 +10,7 @@ None of them decides a certificate: the margins below make float solutions and f
 EPS_REL = 2.0 ** -30
 #: μ, the QP's solve margin, relative to (1 + |right-hand side|) of each row: a float solution
 #: that violates rows by the solver's tolerance still meets the unmargined rows.
-MU_REL = 1e-7
+MU_REL = 1e-6
 #: Bisection pieces for V_inner_global = V̲(Ω ⊕ E) (offline).
 V_INNER_BUDGET = 512
 #: The W audit of the final design: initial pieces per axis, total pieces, time pieces.
