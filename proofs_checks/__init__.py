@@ -14,7 +14,10 @@ import time
 from . import (constraints, cp_invariant, e_contains_origin, e_tilde_sound, fl_derivation, initial_feasibility,
                intersample, lemma3, nesting, pf_nonempty, recursive_feasibility, stability, v_inner_sound,
                w_sound, x0_sound, z_sound)
+from . import evidence
 from .base import Context, claim
+from verifiedrmpc.rmpc.serialize import jsonable
+
 from .certificate import build_certificate, load_schema, provenance, verdict_of
 
 __all__ = ["certify", "run_claims", "RIGOROUS", "EMPIRICAL", "CLAIM_IDS", "Context", "claim", "load_schema",
@@ -86,7 +89,16 @@ def certify(plant, runs=64, steps=100, seed=0, workers=None, scheduler=None, bac
     ctx.campaign = campaign
     empirical = run_claims(ctx, EMPIRICAL, say)
     timing["campaign_s"] = time.perf_counter() - t0
-    timing["total_s"] = sum(v for v in timing.values())
+    say("report data")
+    t0 = time.perf_counter()
+    extras = {"derivation": evidence.derivation_section(plant, d.lin), "given_sets": evidence.given_sets(plant),
+              "plant_description": plant.description}
+    traj = evidence.trajectory_section(d, min(steps, 80), seed) if d.ok else None
+    extras["trajectory"] = traj
+    extras["input_bounds"] = evidence.input_bounds_section(d, traj)
+    timing["report_data_s"] = time.perf_counter() - t0
+    timing["total_s"] = sum(v for k, v in timing.items() if k != "total_s")
     timing["design_stages"] = d.timing
-    return build_certificate(plant, d, rigorous + empirical, campaign, timing,
-                             provenance(plant, backend, seed, argv))
+    cert = build_certificate(plant, d, rigorous + empirical, campaign, timing, provenance(plant, backend, seed, argv))
+    cert.update(jsonable(extras))
+    return cert

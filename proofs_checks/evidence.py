@@ -1,0 +1,102 @@
+"""What the report shows besides the claims: the derivation, the plant file's own sets, a
+representative closed-loop trajectory and the data of the inner-input-bounds figure."""
+
+import math
+
+import numpy as np
+import sympy
+
+from verifiedrmpc.reach.inputs import inner_input_lists
+from verifiedrmpc.reach.model import set_box
+from verifiedrmpc.symbolic import compare_printed
+from verifiedrmpc.symbolic.summary import derivation_json
+
+__all__ = ["derivation_section", "given_sets", "trajectory_section", "input_bounds_section"]
+
+#: The box of the paper's Fig. 2 (Example 1): X_{k+j|k} = [-pi/4, 0] x [-0.9666, -0.6283].
+PAPER_FIG2_BOX = ([-math.pi / 4, -0.9666], [0.0, -0.6283])
+
+
+def derivation_section(plant, lin):
+    return derivation_json(plant, lin, compare_printed(plant, lin))
+
+
+def given_sets(plant):
+    """The plant file's own sets as text (what a paper prints: Z, X0, W, ...)."""
+    out = {}
+    for name, spec in plant.sets.items():
+        if hasattr(spec, "lower"):
+            out[name] = " × ".join(f"[{sympy.sstr(a)}, {sympy.sstr(b)}]" for a, b in zip(spec.lower, spec.upper))
+        else:
+            out[name] = f"H-polytope with {len(spec.b)} rows"
+    if plant.w_auto:
+        out["W"] = '"auto" (W_sound)'
+    return out
+
+
+def trajectory_section(design, steps, seed, noise="adversarial"):
+    """One closed-loop run for the figures (paper Figs. 1, 3, 4)."""
+    from verifiedrmpc.rmpc import Controller
+    from verifiedrmpc.sim import run_closed_loop
+    rec = run_closed_loop(design, Controller(design), steps, noise, seed)
+    model = design.model
+    z = []
+    for x in rec["x"]:
+        lo, hi = model.T.natural(list(x), list(x))
+        z.append([0.5 * (a + b) for a, b in zip(lo, hi)])
+    count = len([u for u in rec["u"] if u is not None])
+    chains = []
+    for k in sorted({0, min(5, count - 1), min(15, count - 1)}):
+        if 0 <= k < len(rec["reach"]) and rec["reach"][k]:
+            boxes = rec["reach"][k]
+            chains.append({"k": k, "lower": [list(b[0]) for b in boxes], "upper": [list(b[1]) for b in boxes]})
+    Vg = design.sets["V_inner_global"]
+    return {"t": [float(t) for t in rec["t"][:count]], "x": [list(map(float, x)) for x in rec["x"][:count + 1]],
+            "z": z[:count + 1], "z_hat": [list(map(float, zz)) for zz in rec["z_hat"][:count]],
+            "v": [list(map(float, v)) for v in rec["v"][:count]], "u": [list(map(float, u)) for u in rec["u"][:count]],
+            "V_lower": [list(map(float, V[0][0])) for V in rec["V"][:count]],
+            "V_upper": [list(map(float, V[0][1])) for V in rec["V"][:count]],
+            "V_global": None if Vg is None else [list(map(float, Vg.lower)), list(map(float, Vg.upper))],
+            "U": [list(model.U_lo_inner), list(model.U_hi_inner)], "chains": chains,
+            "states": list(design.plant.state_names), "noise": noise, "seed": seed}
+
+
+def input_bounds_section(design, trajectory=None, samples=240, seed=0):
+    """SISO: V(x) at sampled x of a box S, the local inner box V̲(S) and V_inner_global."""
+    model, plant = design.model, design.plant
+    if model.m != 1:
+        return None
+    if plant.name == "example2d":
+        S = PAPER_FIG2_BOX
+    elif trajectory and trajectory["chains"] and len(trajectory["chains"][0]["lower"]) > 3:
+        S = (trajectory["chains"][0]["lower"][3], trajectory["chains"][0]["upper"][3])
+    else:
+        X = set_box(plant.sets["X"], "X")
+        S = ([0.25 * a for a in X[0]], [0.25 * b for b in X[1]])
+    rng = np.random.default_rng(seed)
+    at_min, at_max = model.siso_input_bounds()
+    lo_s, hi_s = [], []
+    for _ in range(samples):
+        x = [a + (b - a) * r for a, b, r in zip(S[0], S[1], rng.random(len(S[0])))]
+        a = at_min.natural(x, x)
+        b = at_max.natural(x, x)
+        l, h = sorted([0.5 * (a[0][0] + a[1][0]), 0.5 * (b[0][0] + b[1][0])])
+        lo_s.append(l)
+        hi_s.append(h)
+    try:
+        local = inner_input_lists(model, list(S[0]), list(S[1]))
+    except Exception:  # noqa: BLE001 - R not verified on S: no local box to draw
+        local = None
+    Vg = design.sets.get("V_inner_global")
+    if Vg is None:
+        X = set_box(plant.sets["X"], "X")
+        try:
+            g = inner_input_lists(model, *X, budget=256)
+        except Exception:  # noqa: BLE001
+            g = None
+        glob = None if g is None else [g[0][0], g[1][0]]
+    else:
+        glob = [float(Vg.lower[0]), float(Vg.upper[0])]
+    return {"box": [list(S[0]), list(S[1])], "box_text": " × ".join(f"[{a:.4g}, {b:.4g}]" for a, b in zip(*S)),
+            "samples_lower": lo_s, "samples_upper": hi_s,
+            "local": None if local is None else [local[0][0], local[1][0]], "global": glob}

@@ -1,0 +1,139 @@
+"""Figures of the report, drawn with matplotlib (Agg) and returned as inline SVG text.
+
+The SVG has its text converted to paths (``svg.fonttype = "path"``), so the report needs no font
+or any other external resource.  Each function takes the certificate's plain data.
+"""
+
+import io
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+__all__ = ["svg_of", "fig_reach_sets", "fig_input_bounds", "fig_states", "fig_inputs", "fig_campaign"]
+
+plt.rcParams.update({"svg.fonttype": "path", "font.size": 9, "axes.grid": True, "grid.alpha": 0.3})
+
+
+def svg_of(fig):
+    buf = io.StringIO()
+    fig.savefig(buf, format="svg", bbox_inches="tight")
+    plt.close(fig)
+    text = buf.getvalue()
+    return text[text.index("<svg"):]
+
+
+def fig_reach_sets(traj, pairs=((0, 1), (2, 3))):
+    """Paper Fig. 1: reach sets X_{k+j|k} along a trajectory (2-D projections) and the true states."""
+    chains = traj["chains"]
+    x = np.asarray(traj["x"])
+    n = x.shape[1]
+    pairs = [p for p in pairs if max(p) < n] or [(0, min(1, n - 1))]
+    fig, axes = plt.subplots(1, len(pairs), figsize=(5.2 * len(pairs), 4.2), squeeze=False)
+    colors = ["tab:blue", "tab:orange", "tab:green"]
+    for ax, (a, b) in zip(axes[0], pairs):
+        for c_idx, chain in enumerate(chains):
+            k = chain["k"]
+            for j, (lo, hi) in enumerate(zip(chain["lower"], chain["upper"])):
+                ax.add_patch(Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], fill=False,
+                                       edgecolor=colors[c_idx % 3], alpha=0.35 + 0.6 * (j == 0),
+                                       lw=0.8, label=f"X(k+j|k), k = {k}" if j == 1 else None))
+        ax.plot(x[:, a], x[:, b], "k.-", ms=3, lw=0.8, label="true state x_k")
+        names = traj.get("states", [f"x{i + 1}" for i in range(n)])
+        ax.set_xlabel(names[a])
+        ax.set_ylabel(names[b])
+        ax.legend(loc="best", fontsize=7)
+        ax.set_title("reach sets along the trajectory")
+    return svg_of(fig)
+
+
+def fig_input_bounds(data):
+    """Paper Fig. 2: on a box S of states, the set V(x) = b(x) + R(x) U at sampled x (SISO),
+    the local inner box V̲(S) and the global one V_inner_global."""
+    lo = np.asarray(data["samples_lower"])
+    hi = np.asarray(data["samples_upper"])
+    fig, ax = plt.subplots(figsize=(6.5, 3.4))
+    idx = np.argsort(lo)
+    ax.vlines(np.arange(lo.size), lo[idx], hi[idx], color="0.6", lw=0.6, label="V(x) at sampled x in S")
+    if data.get("local") is not None:
+        ax.axhspan(data["local"][0], data["local"][1], color="tab:green", alpha=0.25, label="local inner V(S)")
+    if data.get("global") is not None:
+        ax.axhspan(data["global"][0], data["global"][1], color="tab:blue", alpha=0.25, label="global V_inner_global")
+    ax.set_xlabel("sampled states of S (sorted)")
+    ax.set_ylabel("v")
+    ax.set_title(f"inner input bounds on S = {data['box_text']}")
+    ax.legend(loc="best", fontsize=7)
+    return svg_of(fig)
+
+
+def fig_states(traj):
+    """Paper Fig. 3: the states z_k = T(x_k) and their estimates ẑ_k; the true x."""
+    t = np.asarray(traj["t"])
+    z = np.asarray(traj["z"])
+    zh = np.asarray(traj["z_hat"])
+    x = np.asarray(traj["x"])
+    n = z.shape[1]
+    fig, axes = plt.subplots(2, n, figsize=(2.6 * n, 4.4), squeeze=False)
+    for i in range(n):
+        ax = axes[0][i]
+        ax.plot(t, z[:len(t), i], "k-", lw=1, label="z (true)")
+        ax.plot(t, zh[:len(t), i], "r.", ms=2.5, label="z estimate")
+        ax.set_title(f"z{i + 1}")
+        if i == 0:
+            ax.legend(fontsize=7)
+        ax2 = axes[1][i]
+        ax2.plot(t, x[:len(t), i], "b-", lw=1)
+        ax2.set_title(traj.get("states", [f"x{j + 1}" for j in range(n)])[i])
+        ax2.set_xlabel("t [s]")
+    fig.tight_layout()
+    return svg_of(fig)
+
+
+def fig_inputs(traj):
+    """Paper Fig. 4: v with the local bounds V_{k|k} and V_inner_global; u with U."""
+    t = np.asarray(traj["t"])
+    v = np.asarray(traj["v"])
+    u = np.asarray(traj["u"])
+    m = v.shape[1]
+    Vl = np.asarray(traj["V_lower"])
+    Vh = np.asarray(traj["V_upper"])
+    fig, axes = plt.subplots(2, m, figsize=(6.0 * m, 4.6), squeeze=False)
+    for i in range(m):
+        ax = axes[0][i]
+        ax.fill_between(t, Vl[:, i], Vh[:, i], step="post", color="tab:green", alpha=0.2, label="local V(k|k)")
+        g = traj.get("V_global")
+        if g is not None:
+            ax.axhline(g[0][i], color="tab:blue", ls="--", lw=0.8, label="V_inner_global")
+            ax.axhline(g[1][i], color="tab:blue", ls="--", lw=0.8)
+        ax.step(t, v[:, i], where="post", color="k", lw=1, label="v")
+        ax.set_title(f"v{i + 1} and its bounds")
+        ax.legend(fontsize=7)
+        ax2 = axes[1][i]
+        ax2.step(t, u[:, i], where="post", color="k", lw=1, label="u")
+        ax2.axhline(traj["U"][0][i], color="r", ls="--", lw=0.8, label="U")
+        ax2.axhline(traj["U"][1][i], color="r", ls="--", lw=0.8)
+        ax2.set_title(f"u{i + 1} applied to the plant")
+        ax2.set_xlabel("t [s]")
+        ax2.legend(fontsize=7)
+    fig.tight_layout()
+    return svg_of(fig)
+
+
+def fig_campaign(campaign):
+    """Campaign overview: fallbacks and the step of entry into proj_z(C_p), per run."""
+    runs = campaign.get("per_run", [])
+    idx = np.arange(len(runs))
+    fb = [r.get("fallbacks", 0) for r in runs]
+    entry = [r.get("stability_entry_step") if r.get("stability_entry_step") is not None else np.nan for r in runs]
+    fig, axes = plt.subplots(1, 2, figsize=(10, 3.2))
+    axes[0].bar(idx, fb, color="tab:orange")
+    axes[0].set_title("fallbacks to the verified candidate, per run")
+    axes[0].set_xlabel("run")
+    axes[1].bar(idx, entry, color="tab:blue")
+    axes[1].set_title("step of entry into the terminal invariant set")
+    axes[1].set_xlabel("run")
+    fig.tight_layout()
+    return svg_of(fig)
