@@ -295,7 +295,11 @@ class Controller:
         except (ReachError, VerifiedRMPCError) as exc:
             events.append(f"reach chain failed: {exc}")
             chain = None
-        sups = self._error_supports(chain) if chain is not None else [None] * (self.N + 1)
+        try:
+            sups = self._error_supports(chain) if chain is not None else [None] * (self.N + 1)
+        except VerifiedRMPCError as exc:       # e.g. a DomainError: no new values, the old or global ones
+            events.append(f"error sets failed: {exc}")
+            sups = [None] * (self.N + 1)
         WZ, WV, EZ = self._support_values(sups, k)
         Vboxes = self._input_boxes(x_hat, chain, k)
         reach_time = time.perf_counter() - t0
