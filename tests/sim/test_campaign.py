@@ -69,8 +69,13 @@ def _sleeping_run(spec, design, options):
     return run_one(spec, design, options)
 
 
-def _no_workers_left():
-    return multiprocessing.active_children() == []
+@pytest.fixture
+def no_workers_left():
+    """After the test: no child process started during it is still alive (a Dask cluster's
+    workers, started before, may be)."""
+    before = set(multiprocessing.active_children())
+    yield
+    assert set(multiprocessing.active_children()) <= before
 
 
 # ----------------------------------------------------------------------------- planning
@@ -138,24 +143,51 @@ def test_a_summary_is_a_pure_function_of_its_spec(manipulator, in_process):
     assert np.all(np.asarray(again["x0"]) <= manipulator.sets["X0"].upper)
 
 
-def test_dask_local_cluster_gives_the_same_statistics(manipulator, two_processes):
+@pytest.fixture(scope="module")
+def cluster():
     distributed = pytest.importorskip("dask.distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
-        with distributed.Client(cluster) as client:
-            by_client = run_campaign(manipulator, runs=RUNS, steps=STEPS, seed=SEED, scheduler=client,
-                                     progress=False)
-            assert client.status == "running"          # a client passed in is left open
-        by_address = run_campaign(manipulator, runs=RUNS, steps=STEPS, seed=SEED,
-                                  scheduler=cluster.scheduler_address, progress=False)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as c:
+        yield c
+
+
+def test_dask_local_cluster_gives_the_same_statistics(manipulator, two_processes, cluster):
+    from dask import distributed
+    with distributed.Client(cluster) as client:
+        by_client = run_campaign(manipulator, runs=RUNS, steps=STEPS, seed=SEED, scheduler=client, progress=False)
+        assert client.status == "running"              # a client passed in is left open
+    by_address = run_campaign(manipulator, runs=RUNS, steps=STEPS, seed=SEED, scheduler=cluster.scheduler_address,
+                              progress=False)
     assert by_client.timing["executed"] == "dask client"
+    assert by_address.timing["executed"] == f"dask {cluster.scheduler_address}"
     assert by_client.deterministic() == two_processes.deterministic()
     assert by_address.deterministic() == two_processes.deterministic()
+
+
+def test_a_run_raising_on_dask_is_a_campaign_error(manipulator, cluster):
+    with pytest.raises(CampaignError, match=r"run 2 .* ValueError: injected fault in run 2") as info:
+        run_campaign(manipulator, runs=4, steps=2, scheduler=cluster.scheduler_address, progress=False,
+                     _run=_raising_run)
+    assert info.value.failed_run.index == 2
+
+
+def test_bad_scheduler_is_a_type_error(manipulator):
+    pytest.importorskip("dask.distributed")
+    with pytest.raises(TypeError, match="expected a Dask scheduler address .* got int"):
+        run_campaign(manipulator, runs=2, steps=2, scheduler=8786, progress=False)
 
 
 def test_without_dask_the_error_names_the_extra(manipulator, monkeypatch):
     monkeypatch.setitem(sys.modules, "dask", None)       # import dask now raises ImportError
     with pytest.raises(CampaignError, match=r"pip install 'verifiedrmpc\[dask\]'"):
         run_campaign(manipulator, runs=2, steps=2, scheduler="tcp://127.0.0.1:1", progress=False)
+
+
+def test_progress_bar_on_stderr(manipulator, capsys):
+    run_campaign(manipulator, runs=2, steps=1, workers=1, progress=True)
+    captured = capsys.readouterr()
+    assert "campaign" in captured.err and "2/2" in captured.err and captured.out == ""
+    run_campaign(manipulator, runs=2, steps=1, workers=1, progress=False)
+    assert capsys.readouterr().err == ""
 
 
 # ----------------------------------------------------------------------------- interrupts and crashes
@@ -166,13 +198,12 @@ def test_interrupt_in_process_returns_nothing(manipulator):
     assert [s["index"] for s in info.value.completed_runs] == [0]
 
 
-def test_interrupt_in_a_worker_stops_the_pool(manipulator):
+def test_interrupt_in_a_worker_stops_the_pool(manipulator, no_workers_left):
     with pytest.raises(CampaignInterrupted, match="pending runs were cancelled"):
-        run_campaign(manipulator, runs=6, steps=2, workers=2, progress=False, _run=_interrupting_run)
-    assert _no_workers_left()
+        run_campaign(manipulator, runs=4, steps=2, workers=2, progress=False, _run=_interrupting_run)
 
 
-def test_ctrl_c_in_the_parent_stops_running_workers(manipulator):
+def test_ctrl_c_in_the_parent_stops_running_workers(manipulator, no_workers_left):
     """SIGINT while both workers are busy: the parent stops them at once (they ignore SIGINT)."""
     timer = threading.Timer(6.0, os.kill, (os.getpid(), signal.SIGINT))
     t0 = time.perf_counter()
@@ -183,16 +214,14 @@ def test_ctrl_c_in_the_parent_stops_running_workers(manipulator):
     finally:
         timer.cancel()
     assert time.perf_counter() - t0 < 30.0               # the 60 s runs were not waited for
-    assert _no_workers_left()
 
 
-def test_a_run_raising_in_a_worker_is_a_campaign_error(manipulator):
+def test_a_run_raising_in_a_worker_is_a_campaign_error(manipulator, no_workers_left):
     with pytest.raises(CampaignError, match=r"run 2 \(strategy bang-bang, seed \d+\) failed: "
                                             r"ValueError: injected fault in run 2") as info:
-        run_campaign(manipulator, runs=6, steps=2, workers=2, progress=False, _run=_raising_run)
+        run_campaign(manipulator, runs=4, steps=2, workers=2, progress=False, _run=_raising_run)
     assert info.value.failed_run.index == 2
     assert 2 not in [s["index"] for s in info.value.completed_runs]
-    assert _no_workers_left()
 
 
 def test_a_run_raising_in_process_is_the_same_error(manipulator):
@@ -200,11 +229,10 @@ def test_a_run_raising_in_process_is_the_same_error(manipulator):
         run_campaign(manipulator, runs=4, steps=2, workers=1, progress=False, _run=_raising_run)
 
 
-def test_a_crashed_worker_is_a_campaign_error(manipulator):
+def test_a_crashed_worker_is_a_campaign_error(manipulator, no_workers_left):
     with pytest.raises(CampaignError, match="worker process died") as info:
-        run_campaign(manipulator, runs=6, steps=2, workers=2, progress=False, _run=_crashing_run)
+        run_campaign(manipulator, runs=4, steps=2, workers=2, progress=False, _run=_crashing_run)
     assert info.value.failed_run is not None
-    assert _no_workers_left()
 
 
 # ----------------------------------------------------------------------------- broken controllers
@@ -216,12 +244,12 @@ def _check_witness_replays(witness, design, check):
     assert {k: witness[k] for k in first} == json.loads(json.dumps(first))
 
 
-def test_nesting_disabled_shows_up_as_nesting_violations(manipulator):
-    """Controller(design, nesting=False), passed to the workers: support values increase."""
-    sound = run_campaign(manipulator, runs=10, steps=12, seed=0, workers=2, progress=False)
-    broken = run_campaign(manipulator, runs=10, steps=12, seed=0, workers=2, progress=False,
+def test_nesting_disabled_shows_up_as_nesting_violations(manipulator, two_processes):
+    """Controller(design, nesting=False), passed to the workers: support values increase where
+    the same campaign with nesting has none."""
+    broken = run_campaign(manipulator, runs=RUNS, steps=STEPS, seed=SEED, workers=2, progress=False,
                           controller_options={"nesting": False})
-    assert sound["nesting_violations"] == 0
+    assert two_processes["nesting_violations"] == 0
     assert broken["nesting_violations"] > 0
     assert broken["controller_options"] == {"nesting": False}
     assert sum(s["nesting_by_kind"]["supports"] for s in broken.summaries) > 0

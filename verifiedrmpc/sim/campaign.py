@@ -15,9 +15,12 @@ state and step, enough for anyone to replay the run (:func:`replay_run`) and re-
 Sampling refutes a claim, it never proves one: a campaign without violations is evidence, not a
 proof.
 
-Runs execute in parallel processes (each worker rebuilds the design once from its JSON form),
-in-process (``workers=1``), or on a Dask cluster (``scheduler=``).  Results are sorted by run
-index and the statistics hold no timing, so they are identical wherever the runs went.  An
+Runs execute in parallel processes, in-process (``workers=1``), or on a Dask cluster
+(``scheduler=``).  Every executor runs on the design rebuilt from its JSON form (once per worker
+process, per Dask worker thread, or once in-process), the design a certificate records; a fresh
+controller is built for every run, so no solver state crosses from one run to the next.  Results
+are sorted by run index and the statistics hold no timing, so they are identical wherever the
+runs went.  An
 interrupt or a failed run cancels the pending runs and raises (:class:`CampaignInterrupted`,
 :class:`CampaignError`): partial statistics are never returned as if complete.
 """
@@ -327,6 +330,7 @@ def _done_list(results):
 
 
 def _execute_inprocess(specs, design, options, run, bar, results):
+    design = _design_from_payload(_payload(design))     # the same design the workers rebuild
     for spec in specs:
         try:
             results[spec.index] = run(spec, design, options)
@@ -462,8 +466,10 @@ def run_campaign(design, runs=64, steps=100, seed=0, workers=None, scheduler=Non
         Non-negative; the campaign is a function of it (see :func:`plan_runs`).
     workers : int, optional
         Worker processes (default ``os.cpu_count()``, at most ``runs``); each rebuilds the
-        design once from its JSON form.  ``1`` runs in this process, on ``design`` itself.
-        Ignored with ``scheduler``.
+        design once from its JSON form.  ``1`` runs in this process (no pool), on the design
+        rebuilt the same way.  Ignored with ``scheduler``.  Worker processes start by
+        ``forkserver`` and import the main module: a script must call this under
+        ``if __name__ == "__main__":``.
     scheduler : str or dask.distributed.Client, optional
         Run on a Dask cluster instead: a scheduler address (``"tcp://host:port"``; the client is
         closed afterwards) or a client (left open).  Needs the ``[dask]`` extra.  The design is
