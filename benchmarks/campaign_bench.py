@@ -25,6 +25,7 @@ def bench_campaign(quick=False, design=None):
     runs, steps = (16, 25) if quick else (64, 100)
     d = vr.design(vr.load_plant("manipulator")) if design is None else design
     cores = os.cpu_count() or 1
+    load = os.getloadavg()[0]
     one = run_campaign(d, runs=runs, steps=steps, seed=0, workers=1, progress=False)
     many = run_campaign(d, runs=runs, steps=steps, seed=0, workers=cores, progress=False)
     same = one.deterministic() == many.deterministic()
@@ -32,8 +33,9 @@ def bench_campaign(quick=False, design=None):
     base = one.timing["steps_per_s"]
     return _metric(value, "steps/s", baseline=base, ratio=value / base,
                    notes=f"manipulator, {runs} runs x {steps} steps, {cores} workers (baseline: 1 worker, "
-                         f"in-process; wall {many.timing['wall_s']:.1f} s vs {one.timing['wall_s']:.1f} s); "
-                         f"statistics identical: {same}")
+                         f"in-process; wall {many.timing['wall_s']:.1f} s vs {one.timing['wall_s']:.1f} s; "
+                         f"{one.timing['steps_per_cpu_s']:.0f} steps per CPU second; "
+                         f"load average {load:.1f} before the runs); statistics identical: {same}")
 
 
 if __name__ == "__main__":

@@ -130,8 +130,10 @@ class CampaignResult:
     design, runs, steps, seed and options, whatever ran them); ``witnesses``: per claim of
     :data:`CLAIMS`, the first witness over the runs in index order, or ``None``;
     ``summaries``: the per-run summaries of :func:`run_one`, sorted by index (their ``timing``
-    entry aside, deterministic too); ``timing``: wall time, ``steps_per_s``, step-time
-    quantiles, worker count and where the runs executed (machine-dependent).
+    entry aside, deterministic too); ``timing``: ``wall_s``, ``steps_per_s`` (completed steps
+    per second of wall time, start-up included), ``cpu_s`` and ``steps_per_cpu_s`` (the runs'
+    CPU time: throughput per core, independent of other load), step-time quantiles, worker
+    count and where the runs executed (machine-dependent).
     """
 
     statistics: dict
@@ -259,13 +261,17 @@ def run_one(spec, design, controller_options=None):
         (``None`` if z never entered C_p's projection to stay), ``stability_entered_and_left``,
         ``checked`` (per claim, the number of checks made), ``witnesses`` (per violated claim,
         its first witness with the run's seed, strategy, x0 and steps) and ``timing``
-        (``median_step_s``, ``p99_step_s``, ``step_time_s_total``; machine-dependent).
+        (``median_step_s``, ``p99_step_s``, ``step_time_s_total``, and ``run_s`` / ``cpu_s``, the
+        wall and CPU time of the run with its checks; machine-dependent).
     """
     from ..rmpc import Controller
+    cpu0, wall0 = time.process_time(), time.perf_counter()
     x0 = initial_state(design, np.random.default_rng(spec.x0_seed), spec.x0_kind)
     controller = Controller(design, **dict(controller_options or {}))
     rec = run_closed_loop(design, controller, spec.steps, spec.strategy, spec.seed, x0=x0)
-    return summarize_run(spec, rec, design, controller_options)
+    summary = summarize_run(spec, rec, design, controller_options)
+    summary["timing"].update(run_s=time.perf_counter() - wall0, cpu_s=time.process_time() - cpu0)
+    return summary
 
 
 def replay_run(witness, design):
@@ -446,7 +452,9 @@ def _timing(summaries, wall, workers, where):
     steps = sum(s["completed_steps"] for s in summaries)
     medians = [s["timing"]["median_step_s"] for s in summaries if s["timing"]["median_step_s"] is not None]
     p99s = [s["timing"]["p99_step_s"] for s in summaries if s["timing"]["p99_step_s"] is not None]
+    cpu = sum(s["timing"].get("cpu_s", 0.0) for s in summaries)
     return {"wall_s": wall, "steps_per_s": steps / wall if wall > 0 else math.inf,
+            "cpu_s": cpu, "steps_per_cpu_s": steps / cpu if cpu > 0 else None,
             "step_median_s": float(np.median(medians)) if medians else None,
             "step_p99_s_worst_run": max(p99s) if p99s else None,
             "workers": workers, "executed": where}
