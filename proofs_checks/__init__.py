@@ -83,9 +83,9 @@ def certify(plant, runs=64, steps=100, seed=0, workers=None, scheduler=None, bac
     if d.ok:
         from verifiedrmpc.sim.campaign import run_campaign
         say(f"campaign: {runs} runs x {steps} steps")
-        campaign = run_campaign(d, runs=runs, steps=steps, seed=seed, workers=workers, scheduler=scheduler,
-                                progress=campaign_progress)
-        campaign = dict(campaign) if not isinstance(campaign, dict) else campaign
+        result = run_campaign(d, runs=runs, steps=steps, seed=seed, workers=workers, scheduler=scheduler,
+                              progress=campaign_progress)
+        campaign = result.to_json(summaries=True)
     ctx.campaign = campaign
     empirical = run_claims(ctx, EMPIRICAL, say)
     timing["campaign_s"] = time.perf_counter() - t0

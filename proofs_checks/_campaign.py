@@ -1,4 +1,4 @@
-"""Shared by the empirical claims: the campaign statistics and the first witness of a kind."""
+"""Shared by the empirical claims: the campaign block and the first witness of a claim."""
 
 
 def no_campaign(ctx):
@@ -6,11 +6,6 @@ def no_campaign(ctx):
 
 
 def witness(ctx, key):
-    """The first run summary with a violation of ``key`` (its seed, strategy, step, data)."""
-    for run in ctx.campaign.get("per_run", []):
-        w = (run.get("witnesses") or {}).get(key)
-        if w is not None:
-            out = {"run": run.get("index"), "seed": run.get("seed"), "strategy": run.get("strategy")}
-            out.update(w)
-            return out
-    return None
+    """The first witness of ``key`` over the runs (run, seed, strategy, step and the data to
+    re-check it; :func:`verifiedrmpc.sim.campaign.replay_run` reruns the run)."""
+    return (ctx.campaign.get("witnesses") or {}).get(key)

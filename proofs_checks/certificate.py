@@ -66,12 +66,8 @@ def build_certificate(plant, design, claims, campaign, timing, prov):
             "tau": float(c["tau"]), "tau_exact": c.get("tau_exact"), "r_bar": c.get("r_bar"), "eps": c.get("eps"),
             "mu": c.get("mu"), "u_rounding": c.get("u_rounding"), "constraints": plant.constraints}
     sets = {key: set_to_json(design.sets.get(key)) for key in SET_KEYS}
-    camp = None
-    if campaign is not None:
-        camp = {k: v for k, v in campaign.items() if k != "per_run"}
-        camp["per_run"] = campaign.get("per_run", [])
     return jsonable({"plant": plant.name, "verdict": verdict, "verdict_text": text, "claims": claims, "sets": sets,
                      "controller": ctrl, "design": {"status": design.status, "reasons": design.reasons,
                                                     "margins": design.margins, "checks": design.checks,
                                                     "info": design.info},
-                     "campaign": camp, "timing": timing, "provenance": prov})
+                     "campaign": campaign, "timing": timing, "provenance": prov})

@@ -11,7 +11,7 @@ ID = "stability"
 def check(ctx):
     if no_campaign(ctx):
         return claim(ID, "inconclusive", "empirical", "no campaign ran (the design is refused)")
-    runs = ctx.campaign.get("per_run", [])
+    runs = ctx.campaign.get("summaries", [])
     entries = [r.get("stability_entry_step") for r in runs]
     missing = [r for r in runs if r.get("stability_entry_step") is None]
     if missing:

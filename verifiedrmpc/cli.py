@@ -198,6 +198,9 @@ def write_atomic(path, text):
     tmp = None
     try:
         fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=os.path.basename(target), dir=directory)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)           # the permissions a plain open() would give
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
             fh.flush()
@@ -321,9 +324,14 @@ def _cmd_certify(args, out):
         except ImportError:
             raise UsageError("--scheduler needs the optional Dask extra: pip install 'verifiedrmpc[dask]'") from None
     from proofs_checks import certify
-    cert = certify(plant, runs=args.runs, steps=args.steps, seed=args.seed, workers=args.workers,
-                   scheduler=args.scheduler, backend=args.backend, progress=_progress_printer(),
-                   argv=["verifiedrmpc"] + list(sys.argv[1:]))
+    from .errors import CampaignError
+    try:
+        cert = certify(plant, runs=args.runs, steps=args.steps, seed=args.seed, workers=args.workers,
+                       scheduler=args.scheduler, backend=args.backend, progress=_progress_printer(),
+                       argv=["verifiedrmpc"] + list(sys.argv[1:]))
+    except CampaignError as exc:
+        print(f"verifiedrmpc: error: the campaign failed, no certificate was written: {_one_line(exc)}", file=sys.stderr)
+        return EXIT_INTERNAL
     print(f"plant: {plant.name} ({plant.constraints}-time constraint semantics, backend {args.backend})", file=out)
     print("\n".join(_claims_table(cert["claims"])), file=out)
     if cert["design"]["status"] != "ok":

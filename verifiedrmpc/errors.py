@@ -17,6 +17,8 @@ __all__ = [
     "NonTerminationError",
     "SolverError",
     "ReachError",
+    "CampaignError",
+    "CampaignInterrupted",
 ]
 
 
@@ -103,3 +105,25 @@ class SolverError(VerifiedRMPCError, RuntimeError):
 class ReachError(VerifiedRMPCError, RuntimeError):
     """A validated integration or reach-set enclosure could not be established (e.g. no
     a-priori enclosure within the smallest sub-step); the message names the box and the step."""
+
+
+class CampaignError(VerifiedRMPCError, RuntimeError):
+    """A campaign could not complete: a run raised, a worker process died, or the Dask cluster
+    failed.  No statistics are returned.  ``failed_run`` is the :class:`RunSpec` of the run that
+    failed (``None`` when not known); ``completed_runs`` the summaries of the runs finished
+    before the failure, sorted by index (for diagnosis only: they are not a campaign)."""
+
+    def __init__(self, message, failed_run=None, completed_runs=()):
+        self.failed_run = failed_run
+        self.completed_runs = list(completed_runs)
+        super().__init__(message)
+
+
+class CampaignInterrupted(KeyboardInterrupt):
+    """The campaign was interrupted (Ctrl-C): the pending runs were cancelled, the worker
+    processes stopped, and no statistics are returned.  A :class:`KeyboardInterrupt`, so it is
+    not swallowed by ``except Exception``.  ``completed_runs`` as in :class:`CampaignError`."""
+
+    def __init__(self, message, completed_runs=()):
+        self.completed_runs = list(completed_runs)
+        super().__init__(message)

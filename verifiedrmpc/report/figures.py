@@ -124,7 +124,7 @@ def fig_inputs(traj):
 
 def fig_campaign(campaign):
     """Campaign overview: fallbacks and the step of entry into proj_z(C_p), per run."""
-    runs = campaign.get("per_run", [])
+    runs = campaign.get("summaries", [])
     idx = np.arange(len(runs))
     fb = [r.get("fallbacks", 0) for r in runs]
     entry = [r.get("stability_entry_step") if r.get("stability_entry_step") is not None else np.nan for r in runs]

@@ -11,7 +11,7 @@ __all__ = ["render_report", "CAMPAIGN_KEYS"]
 
 CAMPAIGN_KEYS = ("runs", "steps", "strategies", "qp_solves", "infeasible", "fallbacks", "state_violations",
                  "input_violations", "lemma3_violations", "nesting_violations", "recursive_feasibility_violations",
-                 "steps_per_s", "wall_s")
+                 "stability_violations")
 
 
 def _env():
@@ -45,6 +45,16 @@ def _set_rows(cert):
     return rows
 
 
+def _unique_ids(figs):
+    """Prefix the element ids of each inline SVG (glyphs, clip paths) so that ids are unique in
+    the page."""
+    out = []
+    for i, (title, svg) in enumerate(figs):
+        svg = svg.replace('id="', f'id="f{i}-').replace('href="#', f'href="#f{i}-').replace("url(#", f"url(#f{i}-")
+        out.append((title, svg))
+    return out
+
+
 def _figures(cert):
     out = []
     traj = cert.get("trajectory")
@@ -55,9 +65,9 @@ def _figures(cert):
     if traj:
         out.append(("States and their estimates (paper Fig. 3)", figures.fig_states(traj)))
         out.append(("Inputs v and u with their bounds (paper Fig. 4)", figures.fig_inputs(traj)))
-    if cert.get("campaign") and cert["campaign"].get("per_run"):
+    if cert.get("campaign") and cert["campaign"].get("summaries"):
         out.append(("Campaign: fallbacks and entry into the terminal set", figures.fig_campaign(cert["campaign"])))
-    return out
+    return _unique_ids(out)
 
 
 def render_report(cert):

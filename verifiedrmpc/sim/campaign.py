@@ -40,7 +40,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from ..errors import VerifiedRMPCError
+from ..errors import CampaignError, CampaignInterrupted
 from . import analysis
 from .noise import STRATEGIES
 from .simulate import initial_state, run_closed_loop
@@ -81,28 +81,6 @@ _START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_me
 
 #: Seconds to wait for a terminated worker process to exit.
 _JOIN_TIMEOUT_S = 10.0
-
-
-class CampaignError(VerifiedRMPCError, RuntimeError):
-    """A campaign could not complete: a run raised, a worker process died, or the Dask cluster
-    failed.  No statistics are returned.  ``failed_run`` is the :class:`RunSpec` of the run that
-    failed (``None`` when not known); ``completed_runs`` the summaries of the runs finished
-    before the failure, sorted by index (for diagnosis only: they are not a campaign)."""
-
-    def __init__(self, message, failed_run=None, completed_runs=()):
-        self.failed_run = failed_run
-        self.completed_runs = list(completed_runs)
-        super().__init__(message)
-
-
-class CampaignInterrupted(KeyboardInterrupt):
-    """The campaign was interrupted (Ctrl-C): the pending runs were cancelled, the worker
-    processes stopped, and no statistics are returned.  A :class:`KeyboardInterrupt`, so it is
-    not swallowed by ``except Exception``.  ``completed_runs`` as in :class:`CampaignError`."""
-
-    def __init__(self, message, completed_runs=()):
-        self.completed_runs = list(completed_runs)
-        super().__init__(message)
 
 
 @dataclass(frozen=True)
