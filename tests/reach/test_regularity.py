@@ -88,9 +88,9 @@ def test_embedded_plants_pass_every_check_on_x_plus_e(embedded):
 
 
 def test_box_is_an_outer_enclosure_of_x_plus_e():
-    plant = vr.load_plant("manipulator")
+    plant = vr.load_plant("manipulator-paper")
     lo, hi = region_box(plant)
-    # X = [-pi/4, pi/4]^2 x [-pi, pi]^2, E = [-pi/180, pi/180]^4, compared exactly
+    # X = [-pi/4, pi/4]^2 x [-pi, pi]^2, E = [-pi/180, pi/180]^4 (the paper's), compared exactly
     for i, bound in enumerate([sympy.pi / 4 + sympy.pi / 180] * 2 + [sympy.pi + sympy.pi / 180] * 2):
         assert sympy.Rational(Fraction(float(hi[i]))) >= bound and sympy.Rational(Fraction(float(lo[i]))) <= -bound
         assert hi[i] - float(bound) < 1e-12
