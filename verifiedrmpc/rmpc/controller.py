@@ -146,6 +146,7 @@ class Controller:
         self.prev_EZ = {}
         self.prev_Vbox = {}
         self.next_rows = None
+        self.last_qp_data = None
 
     # ------------------------------------------------------------------ pieces
     def _z_hat(self, x_hat):
@@ -313,6 +314,7 @@ class Controller:
         feasible = False
         if z_ok:
             h = np.hstack([v_hi, -v_lo])
+            self.last_qp_data = (z_hat, g_state[1:], h)
             res = self.qp.solve(z_hat, g_state[1:], h, margin=self.mu)
             qp_status, qp_time = res.status, res.solve_time_s
             if res.status in ("optimal",) and res.v is not None:

@@ -1,0 +1,283 @@
+"""Benchmarks of the reach layer, the online step, the offline design and the certifier.
+
+Each ``bench_*`` returns ``{key: metric}`` with metrics ``{"value", "unit", "baseline", "ratio",
+"notes"}``; ratios compare quantities measured in the same run.  Tightness ratios are widths
+(or support values) of rigorous sets divided by those of dense sampled hulls: 1.0 is exact,
+above 1 is overestimation (sampling only approaches the true set from inside).
+"""
+
+import re
+import subprocess
+import sys
+import time
+from importlib import resources
+
+import numpy as np
+import sympy
+from scipy.integrate import solve_ivp
+
+import verifiedrmpc as vr
+from verifiedrmpc.plant import plant_from_text
+from verifiedrmpc.reach import compile_plant, error_set
+from verifiedrmpc.reach.integrate import step_lists
+from verifiedrmpc.rmpc import Controller, design
+from verifiedrmpc.sim import run_closed_loop
+
+__all__ = ["bench_online", "bench_reach", "bench_design", "bench_envelope", "bench_certify", "metric"]
+
+
+def metric(value, unit, baseline=None, ratio=None, notes=""):
+    return {"value": value, "unit": unit, "baseline": baseline, "ratio": ratio, "notes": notes}
+
+
+def _manipulator_text():
+    return (resources.files("verifiedrmpc.plant") / "embedded" / "manipulator.toml").read_text(encoding="utf-8")
+
+
+def manipulator_variant(E_deg=None, N=None):
+    """The embedded manipulator with another uniform E (degrees) or horizon."""
+    text = _manipulator_text()
+    if E_deg is not None:
+        lo = ", ".join([f'"-{E_deg}*pi/180"'] * 4)
+        hi = ", ".join([f'"{E_deg}*pi/180"'] * 4)
+        text = re.sub(r"^E = .*$", f"E = {{ lower = [{lo}], upper = [{hi}] }}", text, flags=re.M)
+    if N is not None:
+        text = re.sub(r"^N = .*$", f"N = {N}", text, flags=re.M)
+    return plant_from_text(text, source=f"manipulator (E = {E_deg} deg, N = {N})")
+
+
+# ----------------------------------------------------------------------------- online step
+def _loop_times(d, steps_total, seed0=0):
+    ctrl = Controller(d)
+    step, qp, reach = [], [], []
+    runs = max(1, steps_total // 100)
+    for r in range(runs):
+        rec = run_closed_loop(d, ctrl, 100, ("uniform", "adversarial", "vertex", "bang-bang", "bias")[r % 5], seed0 + r,
+                              record_supports=False)
+        step += rec["step_time_s"]
+        qp += rec["qp_time_s"]
+    return np.array(step) * 1e3, np.array(qp) * 1e3, ctrl
+
+
+def _cvxpy_step_ms(d, count=40):
+    """The same step with the QP rebuilt in CVXPY (uncondensed) each time: the step without its
+    QP, plus a CVXPY build-and-solve of that step's QP data."""
+    from verifiedrmpc.rmpc.qp import cvxpy_reference
+    ctrl = Controller(d)
+    c = d.controller
+    Fz = np.vstack([np.eye(ctrl.n), -np.eye(ctrl.n)])
+    Fv = np.vstack([np.eye(ctrl.m), -np.eye(ctrl.m)])
+    rec = run_closed_loop(d, ctrl, count, "uniform", 99, record_supports=False)
+    times = []
+    ctrl.reset()
+    for x_hat in rec["x_hat"]:
+        _, info = ctrl.step(x_hat)
+        z_hat, g, h = ctrl.last_qp_data
+        t0 = time.perf_counter()
+        cvxpy_reference(c["A"], c["B"], c["Q"], c["R"], c["Q_f"], ctrl.N, Fz, Fv, ctrl.P_f.A, ctrl.P_f.b, z_hat, g, h,
+                        margin=ctrl.mu)
+        times.append((info.step_time_s - info.qp_time_s + time.perf_counter() - t0) * 1e3)
+    return float(np.median(times))
+
+
+def bench_online(quick=False):
+    """online_step_ms (+ p99), qp_solve_ms, reach_sets_ms, the CVXPY rebuild baseline, N = 20."""
+    out = {}
+    d = design(vr.load_plant("manipulator"))
+    steps = 300 if quick else 1000
+    st, qp, ctrl = _loop_times(d, steps)
+    # reach_sets_ms: chain + error sets + input boxes of one step, measured alone
+    reach = []
+    rec = run_closed_loop(d, Controller(d), 50, "uniform", 7, record_supports=False)
+    for x_hat in rec["x_hat"]:
+        ctrl.reset()
+        t0 = time.perf_counter()
+        chain, _ = __import__("verifiedrmpc.reach.chain", fromlist=["chain_lists"]).chain_lists(
+            d.model, list(x_hat), ctrl.N, omega=ctrl.omega_E)
+        ctrl._error_supports(chain)
+        ctrl._input_boxes(list(x_hat), chain, 0)
+        reach.append((time.perf_counter() - t0) * 1e3)
+    med = float(np.median(st))
+    out["online_step_ms"] = metric(med, "ms", notes=f"median over {st.size} steps of Algorithm 1 (manipulator, N = 10, "
+                                                    "everything of the step: z_hat, reach chain, error sets, input boxes, "
+                                                    "nesting, QP, rigorous plan check, u); goal <= 2 ms")
+    out["online_step_p99_ms"] = metric(float(np.percentile(st, 99)), "ms", notes=f"99th percentile over {st.size} steps")
+    out["qp_solve_ms"] = metric(float(np.median(qp)), "ms", notes="median QP solve inside the step (DAQP)")
+    out["reach_sets_ms"] = metric(float(np.median(reach)), "ms",
+                                  notes="median of the chain j = 1..10 with the error sets and input boxes of every j")
+    base = _cvxpy_step_ms(d, 20 if quick else 40)
+    out["baseline_cvxpy_rebuild_ms"] = metric(base, "ms", notes="the same step with the QP rebuilt in CVXPY (uncondensed, "
+                                                                 "as a CVX user writes it) and solved by Clarabel")
+    out["speedup_vs_cvxpy_rebuild"] = metric(base / med, "x", baseline=base, ratio=base / med, notes="goal >= 20x")
+    d20 = design(manipulator_variant(N=20))
+    if d20.ok:
+        st20, _, _ = _loop_times(d20, 200 if quick else 500, seed0=50)
+        m20 = float(np.median(st20))
+        out["online_step_ms_N20"] = metric(m20, "ms", baseline=med, ratio=m20 / med,
+                                           notes="median step with N = 20; ratio to N = 10 (goal <= 2.5)")
+    else:
+        out["online_step_ms_N20"] = metric(None, "ms", notes="the N = 20 design is refused: " + "; ".join(d20.reasons))
+    return out
+
+
+# ----------------------------------------------------------------------------- reach tightness
+def _flow(plant):
+    F = plant.f + plant.G * sympy.Matrix(plant.inputs)
+    fn = sympy.lambdify((list(plant.states), list(plant.inputs)), list(F), "numpy")
+    return lambda x, u, tau: solve_ivp(lambda t, y: np.asarray(fn(y, u), dtype=float), (0, tau), x, method="DOP853",
+                                       rtol=1e-11, atol=1e-13).y[:, -1]
+
+
+def _sample_box(rng, lo, hi, count):
+    n = lo.size
+    corners = [np.where(np.array([(k >> i) & 1 for i in range(n)]) == 1, hi, lo) for k in range(2 ** n)]
+    return corners + [lo + (hi - lo) * rng.random(n) for _ in range(count)]
+
+
+def bench_reach(quick=False):
+    """reach_step_us, reach_overestimation, e_tilde_overestimation, w_sound_overestimation,
+    w_sound_manipulator."""
+    out = {}
+    plant = vr.load_plant("manipulator")
+    model = compile_plant(plant)
+    E = np.array(model.E_hi)
+    c = np.array([0.1, -0.05, 0.4, -0.3])
+    S = (list(c - E), list(c + E))
+    step_lists(model, *S, z_form=False)
+    reps = 200 if quick else 1000
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        step_lists(model, *S, z_form=False)
+    us = (time.perf_counter() - t0) / reps * 1e6
+    out["reach_step_us"] = metric(us, "us", notes="one validated step (Picard a-priori box, Taylor order 4 endpoint), "
+                                                  "manipulator, box of width 2E, fast backend; aim <= 100 us")
+    # overestimation of the one-step operator along the chain, j = 1..3
+    rng = np.random.default_rng(0)
+    flow = _flow(plant)
+    tau = float(plant.tau)
+    U = (np.array(model.U_lo_inner), np.array(model.U_hi_inner))
+    cur = S
+    worst = 1.0
+    per_j = []
+    count = 30 if quick else 120
+    for j in range(1, 4):
+        lo, hi, _, _, _, _ = step_lists(model, *cur, z_form=True)
+        pts = _sample_box(rng, np.array(cur[0]), np.array(cur[1]), count)
+        ends = [flow(x, [U[0][0] if k % 3 == 0 else (U[1][0] if k % 3 == 1 else rng.uniform(U[0][0], U[1][0]))], tau)
+                for k, x in enumerate(pts)]
+        ends += [flow(x, [u], tau) for x in pts[:16] for u in (U[0][0], U[1][0])]
+        ends = np.array(ends)
+        ratio = float(np.max((np.array(hi) - np.array(lo)) / (ends.max(0) - ends.min(0))))
+        per_j.append(ratio)
+        worst = max(worst, ratio)
+        cur = ([a - 2 * e for a, e in zip(lo, E)], [b + 2 * e for b, e in zip(hi, E)])
+    out["reach_overestimation"] = metric(worst, "x", notes="width of RT_tau(S, U) / width of the hull of "
+                                         f"{count + 48} simulated end states (corners, interior, inputs at the vertices of U), "
+                                         f"worst coordinate; per j = 1..3: {', '.join(f'{r:.4f}' for r in per_j)}; goal <= 1.5")
+    # Ẽ: zonotope supports vs sampled T(x+e) - T(x), in the axes and tightening directions
+    d = design(plant)
+    T = sympy.lambdify(plant.states, list(d.lin.T), "numpy")
+    dirs = [np.eye(4)[i] * s for i in range(4) for s in (1, -1)]
+    Acl = d.controller["A"] + d.controller["B"] @ d.controller["K"]
+    L = np.eye(4)
+    for i in range(3):
+        dirs += [L.T @ np.eye(4)[r] for r in range(4)]
+        L = Acl @ L
+    dirs = np.array(dirs)
+    ratios = []
+    for box in (S, (list(d.sets["Omega"].lower), list(d.sets["Omega"].upper))):
+        Z = error_set(model, box)
+        xs = _sample_box(rng, np.array(box[0]), np.array(box[1]), 200 if quick else 600)
+        es = _sample_box(rng, np.array(model.E_lo_inner), np.array(model.E_hi_inner), 8)
+        vals = np.array([np.array(T(*(x + e))) - np.array(T(*x)) for x in xs for e in es])
+        sampled = (dirs @ vals.T).max(axis=1)
+        ratios.append(float(np.max(Z.support(dirs) / sampled)))
+    out["e_tilde_overestimation"] = metric(max(ratios), "x", notes=f"zonotope support / sampled support over the axes and "
+                                           f"the directions L_i^T F_r (i < 3); small box {ratios[0]:.4f}, hull of Omega "
+                                           f"{ratios[1]:.4f}; goal <= 1.2")
+    # W_sound vs sampled mismatches on the design's Omega
+    region = d.sets["Omega"]
+    lin = d.lin
+    q = sympy.lambdify(list(plant.states) + list(plant.inputs), list(model.q_expr), "numpy")
+    A = np.array(lin.A.tolist(), dtype=float)
+    B = np.array(lin.B.tolist(), dtype=float)
+    lo, hi = np.asarray(region.lower), np.asarray(region.upper)
+    ws = []
+    for k in range(300 if quick else 1500):
+        x = lo + (hi - lo) * (rng.integers(0, 2, 4) if k % 2 else rng.random(4))
+        e = np.where(rng.random(4) < 0.5, model.E_lo_inner, model.E_hi_inner)
+        u = U[0] if rng.random() < 0.5 else U[1]
+        x1 = flow(x, list(u), tau)
+        ws.append(np.array(T(*x1)) - A @ np.array(T(*x)) - B @ np.array(q(*(x + e), *u)))
+    ws = np.array(ws)
+    Ws = d.sets["W_sound"]
+    ratio = (np.asarray(Ws.upper) - np.asarray(Ws.lower)) / (ws.max(0) - ws.min(0))
+    out["w_sound_overestimation"] = metric(float(ratio.max()), "x", notes="W_sound width / hull of sampled sampled-data "
+                                           f"mismatches per coordinate: {', '.join(f'{r:.3f}' for r in ratio)}; goal <= 2")
+    paper = vr.load_plant("manipulator-paper")
+    pm = compile_plant(paper)
+    from verifiedrmpc.reach import audit_w
+    aw = audit_w(pm, region, grid=2, budget=256, time_pieces=8)
+    out["w_sound_manipulator"] = metric([float(v) for v in aw.W_sound.upper], "per coordinate",
+                                        notes="W_sound upper bounds at the paper's E (1 deg) and tau (0.1 s) over the "
+                                              "default manipulator's Omega; the paper's W is 1e-3 in every coordinate")
+    return out
+
+
+# ----------------------------------------------------------------------------- offline design
+def bench_design(quick=False):
+    t0 = time.perf_counter()
+    d = design(vr.load_plant("manipulator"))
+    total = time.perf_counter() - t0
+    stages = ", ".join(f"{k} {v:.2f} s" for k, v in d.timing.items() if k != "total_s")
+    return {"offline_design_s": metric(total, "s", notes=f"manipulator, plant file to P_f ({d.status}); {stages}; goal <= 10 s")}
+
+
+def _design_passes(plant):
+    """The offline design and every rigorous claim the design stage can check."""
+    from proofs_checks import RIGOROUS, Context, run_claims
+    d = design(plant)
+    if not d.ok:
+        return False, d.reasons[0] if d.reasons else "refused"
+    ctx = Context(plant=plant, lin=d.lin, design=d, model=d.model, backend="fast")
+    needed = {"z_sound", "x0_sound", "w_sound", "e_tilde_sound", "v_inner_sound", "cp_invariant", "pf_nonempty",
+              "initial_feasibility", "intersample"}
+    claims = [c for c in run_claims(ctx, RIGOROUS) if c["id"] in needed]
+    bad = [c["id"] for c in claims if c["status"] not in ("pass", "not_applicable")]
+    return not bad, ", ".join(bad)
+
+
+def bench_envelope(quick=False):
+    """certified_E_max_deg: bisection on a uniform E with the default tau, N, Q, R, K."""
+    lo, hi = 0.0, 1.0
+    ok_hi, _ = _design_passes(manipulator_variant(E_deg=hi))
+    log = []
+    if ok_hi:
+        return {"certified_E_max_deg": metric(hi, "deg", notes="passes at 1 deg (the top of the bracket)")}
+    for _ in range(4 if quick else 7):
+        mid = 0.5 * (lo + hi)
+        ok, why = _design_passes(manipulator_variant(E_deg=mid))
+        log.append(f"{mid:.4g}: {'pass' if ok else 'refused (' + why[:60] + ')'}")
+        if ok:
+            lo = mid
+        else:
+            hi = mid
+    return {"certified_E_max_deg": metric(lo, "deg", notes="largest uniform E (bisection, default manipulator tau, N, Q, R, "
+                                          "K) for which the design passes z_sound, x0_sound, w_sound, e_tilde_sound, "
+                                          "v_inner_sound, cp_invariant, pf_nonempty, initial_feasibility, intersample; "
+                                          f"bracket [{lo:.4g}, {hi:.4g}] deg; " + "; ".join(log))}
+
+
+def bench_certify(quick=False):
+    """certify_default_s: the command line's default certification (64 runs x 100 steps)."""
+    args = [sys.executable, "-m", "verifiedrmpc", "certify", "--json", "/tmp/vr-bench-cert.json", "--html",
+            "/tmp/vr-bench-cert.html"]
+    if quick:
+        args += ["--runs", "8", "--steps", "30"]
+    t0 = time.perf_counter()
+    proc = subprocess.run(args, capture_output=True, text=True)
+    total = time.perf_counter() - t0
+    verdict = next((ln for ln in proc.stdout.splitlines() if ln.startswith("verdict")), "no verdict")
+    return {"certify_default_s": metric(total, "s", notes=f"`verifiedrmpc certify` ({'8 x 30 (quick)' if quick else '64 x 100'}"
+                                                           f", all cores), exit {proc.returncode}, {verdict}; goal <= 120 s")}
+
