@@ -67,6 +67,16 @@ def nominal_enclosure(A_lo, A_hi, B_lo, B_hi, z_lo, z_hi, v):
     return lo, hi
 
 
+def stacked_nominal_enclosure(data, z_lo, z_hi, v):
+    """The same enclosure as :func:`nominal_enclosure` from the exact stacked prediction
+    ``z̄ = Pz ẑ + Pv v`` (two interval matrix-vector products instead of N+1)."""
+    zl, zh = _imatvec(data.Pz_lo, data.Pz_hi, np.asarray(z_lo, dtype=float), np.asarray(z_hi, dtype=float))
+    vv = np.asarray(v, dtype=float).reshape(-1)
+    vl, vh = _imatvec(data.Pv_lo, data.Pv_hi, vv, vv)
+    n = data.n
+    return rigor.dn(zl + vl).reshape(-1, n), rigor.up(zh + vh).reshape(-1, n)
+
+
 def check_plan(data, z_lo, z_hi, v, g_state, v_lo, v_hi, A_P, b_P):
     """Rigorous feasibility of the float plan ``v`` (see the module docstring).
 
@@ -86,7 +96,10 @@ def check_plan(data, z_lo, z_hi, v, g_state, v_lo, v_hi, A_P, b_P):
     """
     v = np.asarray(v, dtype=float)
     N = v.shape[0] - 1
-    lo, hi = nominal_enclosure(data.A_lo, data.A_hi, data.B_lo, data.B_hi, z_lo, z_hi, v)
+    if getattr(data, "Pz_lo", None) is not None and data.Pz_lo.shape[0] == (N + 2) * data.n:
+        lo, hi = stacked_nominal_enclosure(data, z_lo, z_hi, v)
+    else:
+        lo, hi = nominal_enclosure(data.A_lo, data.A_hi, data.B_lo, data.B_hi, z_lo, z_hi, v)
     worst, where = np.inf, None
     # state rows [I; -I] z <= g: upper bounds hi and -lo
     ub = np.hstack([hi[:N + 1], -lo[:N + 1]])

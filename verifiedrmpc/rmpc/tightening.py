@@ -42,7 +42,8 @@ class TighteningData:
     ``ZA`` (N, rZ) their ``−Aᵀ`` images, ``E`` (rZ,) the Ẽ term ``−F_Z[r]``, ``V`` (N, rV)
     input rows ``(K L_i)ᵀ F_V[r]``, ``VA`` their ``−Aᵀ`` images.  ``l1`` is an upper bound of
     ``||d||_1`` per direction (for the ε box).  ``L_lo/L_hi`` enclose ``L_0 … L_N``, ``DN_lo/DN_hi``
-    ``D_N = [L_N; K L_{N−1}]``, ``A_lo/A_hi`` and ``B_lo/B_hi`` the exact ``A`` and ``B``.
+    ``D_N = [L_N; K L_{N−1}]``, ``A_lo/A_hi`` and ``B_lo/B_hi`` the exact ``A`` and ``B``,
+    ``Pz``/``Pv`` (lo/hi) the exact stacked prediction ``z̄ = Pz ẑ + Pv v``, ``j = 0 … N+1``.
     """
 
     N: int
@@ -61,6 +62,10 @@ class TighteningData:
     A_hi: np.ndarray
     B_lo: np.ndarray
     B_hi: np.ndarray
+    Pz_lo: np.ndarray = None
+    Pz_hi: np.ndarray = None
+    Pv_lo: np.ndarray = None
+    Pv_hi: np.ndarray = None
 
     def slices(self):
         N, rZ, rV = self.N, self.rZ, self.rV
@@ -94,9 +99,19 @@ def tightening_data(A, B, K, N):
     DN_lo, DN_hi = enclose(DN)
     A_lo, A_hi = enclose(Af)
     B_lo, B_hi = enclose(Bf)
+    # the nominal prediction z̄ = Pz ẑ + Pv v (j = 0 … N+1), exact, for the rigorous plan check
+    Apow = fpower_list(Af, N + 1)
+    Pz = np.vstack(Apow)
+    Pv = to_fractions(np.zeros(((N + 2) * n, (N + 1) * m)))
+    for j in range(1, N + 2):
+        for l in range(j):
+            Pv[j * n:(j + 1) * n, l * m:(l + 1) * m] = fmatmul(Apow[j - 1 - l], Bf)
+    Pz_lo, Pz_hi = enclose(Pz)
+    Pv_lo, Pv_hi = enclose(Pv)
     return TighteningData(N=N, n=n, m=m, rZ=2 * n, rV=2 * m, D_lo=D_lo, D_hi=D_hi, l1=l1,
                           L_lo=tuple(e[0] for e in L_enc), L_hi=tuple(e[1] for e in L_enc),
-                          DN_lo=DN_lo, DN_hi=DN_hi, A_lo=A_lo, A_hi=A_hi, B_lo=B_lo, B_hi=B_hi)
+                          DN_lo=DN_lo, DN_hi=DN_hi, A_lo=A_lo, A_hi=A_hi, B_lo=B_lo, B_hi=B_hi,
+                          Pz_lo=Pz_lo, Pz_hi=Pz_hi, Pv_lo=Pv_lo, Pv_hi=Pv_hi)
 
 
 @dataclass(frozen=True)
