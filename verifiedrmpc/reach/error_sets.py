@@ -23,12 +23,12 @@ from ..intervals import fast
 from ..intervals.rounding import down, down_array, up, up_array
 from ..sets import rigor
 from ..sets import Box, Zonotope
-from .boxes import as_box, box_add, box_intersect
+from .boxes import as_box, box_add, box_intersect, iadd, imul, isqr
 from .tolerances import R_BAR_REL
 
 __all__ = ["error_set", "error_set_lists", "r_bar_bound", "error_sets_batch", "support_bounds_batch", "zonotope_of"]
 
-_mul, _add = fast.s_mul, fast.s_add
+_mul, _add = imul, iadd
 
 
 def _linear_term(Mlo, Mhi, Elo, Ehi, n, offset=None):
@@ -53,7 +53,7 @@ def _linear_term(Mlo, Mhi, Elo, Ehi, n, offset=None):
 def _quadratic_term(Hlo, Hhi, Elo, Ehi, n):
     """``½ eᵀ H_i e`` over ``e ∈ E`` and ``H_i`` in the interval Hessian, per row i, outward:
     ``½ Σ_j H_jj e_j² + Σ_{j<l} H_jl e_j e_l``."""
-    sq = [fast.s_sqr(Elo[j], Ehi[j]) for j in range(n)]
+    sq = [isqr(Elo[j], Ehi[j]) for j in range(n)]
     out_lo, out_hi = [], []
     for i in range(n):
         lo = hi = 0.0

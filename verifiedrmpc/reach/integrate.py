@@ -35,12 +35,11 @@ from fractions import Fraction
 import numpy as np
 
 from ..errors import ReachError
-from ..intervals import fast
 from ..intervals.rounding import down, fraction_enclosure, up
 from ..sets import Box
 from ..sets import rigor
 from .boxes import (as_box, box_add, box_contains, box_hull, box_inflate, box_intersect, box_mid,
-                    box_scale_time)
+                    box_scale_time, exp_upper, iadd, imul)
 from .tolerances import (INFLATION_ABS_REL, INFLATION_REL, KRAWCZYK_ITERATIONS, MAX_SUBSTEPS,
                          PICARD_ITERATIONS, PICARD_TIGHTEN, REMAINDER_SHARE, TIME_PIECES)
 
@@ -129,7 +128,7 @@ def _disturbance_radius(model, h_hi, Blo, Bhi, Ulo, Uhi):
                 row = up(row + max(abs(jlo[i * n + j]), abs(jhi[i * n + j])))
         mu = max(mu, row)
     dbar = max(max(abs(a), abs(b)) for a, b in zip(model.D_lo, model.D_hi))
-    growth = fast.s_exp(up(max(mu, 0.0) * h_hi), up(max(mu, 0.0) * h_hi))[1]
+    growth = exp_upper(up(max(mu, 0.0) * h_hi))
     return up(up(dbar * h_hi) * growth)
 
 
@@ -216,7 +215,7 @@ def _add_kernel_product(zlo, zhi, K, qlo, qhi, n, m):
 
 def _interval_matvec(Alo, Ahi, xlo, xhi, rows, cols):
     """Interval matrix (flat row-major lists) times an interval vector, outward."""
-    mul, add = fast.s_mul, fast.s_add
+    mul, add = imul, iadd
     out_lo, out_hi = [], []
     for i in range(rows):
         lo = hi = 0.0
