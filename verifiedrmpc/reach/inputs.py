@@ -24,7 +24,7 @@ from ..intervals import bound_range
 from ..sets import Box
 from .boxes import as_box
 
-__all__ = ["inner_input_box", "inner_input_lists", "r_sign", "verify_inner_box"]
+__all__ = ["inner_input_box", "inner_input_lists", "r_sign", "verify_inner_box", "siso_inner_batch"]
 
 _SHRINK = (1.0, 0.999, 0.99, 0.9, 0.5)
 
@@ -109,6 +109,24 @@ def verify_inner_box(model, Slo, Shi, vlo, vhi):
     ulo, uhi = model.control_law.both(list(Slo) + list(vlo), list(Shi) + list(vhi))
     return all(a >= lo for a, lo in zip(ulo, model.U_lo_inner)) and all(
         b <= hi for b, hi in zip(uhi, model.U_hi_inner))
+
+
+def siso_inner_batch(model, lo, hi):
+    """SISO ``V̲(S_j)`` for k boxes at once (rows of ``lo``, ``hi``): arrays ``(vlo, vhi, ok)``;
+    ``ok[j]`` is False where R's sign is not verified on ``S_j`` or the box is empty."""
+    lo = np.atleast_2d(np.asarray(lo, dtype=float))
+    hi = np.atleast_2d(np.asarray(hi, dtype=float))
+    rlo, rhi = model.R.batch(lo, hi)
+    rlo, rhi = rlo[:, 0], rhi[:, 0]
+    at_min, at_max = model.siso_input_bounds()
+    alo, ahi = at_min.batch(lo, hi)
+    blo, bhi = at_max.batch(lo, hi)
+    pos = rlo > 0
+    neg = rhi < 0
+    vlo = np.where(pos, ahi[:, 0], bhi[:, 0])
+    vhi = np.where(pos, blo[:, 0], alo[:, 0])
+    ok = (pos | neg) & (vlo <= vhi)
+    return vlo, vhi, ok
 
 
 def inner_input_box(model, S, budget=None):

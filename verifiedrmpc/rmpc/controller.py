@@ -42,7 +42,7 @@ from ..errors import ReachError, VerifiedRMPCError
 from ..reach.boxes import box_hull, box_intersect
 from ..reach.chain import chain_lists
 from ..reach.error_sets import error_sets_batch, support_bounds_batch
-from ..reach.inputs import inner_input_lists, verify_inner_box
+from ..reach.inputs import inner_input_lists, siso_inner_batch, verify_inner_box
 from ..sets import rigor
 from .plan import check_plan
 from .tightening import input_tightening, split_supports, state_tightening, w_hat_values, w_supports
@@ -198,20 +198,26 @@ class Controller:
         return WZ, WV, EZ
 
     def _input_boxes(self, x_hat, chain_sets, t0):
-        """V̲_{k+j|k}, j = 0 … N−1, grown (module docstring)."""
+        """V̲_{k+j|k}, j = 0 … N−1, grown (module docstring); SISO boxes in one batch."""
+        boxes = [(list(x_hat), list(x_hat))] + [
+            (chain_sets[j] if chain_sets is not None else self.omega_E) for j in range(1, self.N)]
+        news = [None] * self.N
+        if self.m == 1:
+            try:
+                vlo, vhi, ok = siso_inner_batch(self.model, [b[0] for b in boxes], [b[1] for b in boxes])
+                news = [([float(vlo[j])], [float(vhi[j])]) if ok[j] else None for j in range(self.N)]
+            except VerifiedRMPCError:
+                pass
+        else:
+            for j, (lo, hi) in enumerate(boxes):
+                try:
+                    news[j] = inner_input_lists(self.model, lo, hi)
+                except VerifiedRMPCError:
+                    news[j] = None
         out = []
         for j in range(self.N):
-            t = t0 + j
-            if j == 0:
-                lo, hi = list(x_hat), list(x_hat)
-            else:
-                lo, hi = chain_sets[j] if chain_sets is not None else self.omega_E
-            try:
-                new = inner_input_lists(self.model, lo, hi)
-            except ReachError:
-                new = None
-            old = self.prev_Vbox.get(t, self.V_global)
-            out.append(self._grow(new, old, lo, hi))
+            old = self.prev_Vbox.get(t0 + j, self.V_global)
+            out.append(self._grow(news[j], old, *boxes[j]))
         return out
 
     def _grow(self, new, old, lo, hi):
