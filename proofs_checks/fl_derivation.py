@@ -19,17 +19,61 @@ from .base import claim
 ID = "fl_derivation"
 
 
+def brunovsky_pieces(plant, lin):
+    """The identity ``M (f + G u(x, v)) ≡ A_c T + B_c v`` cut into small identities, each decided
+    on its own (the whole expression can be too large for SymPy to simplify):
+
+    * inside each chain, ``M_r f ≡ T_{r+1}`` and ``M_r G ≡ 0``;
+    * at a chain's end, ``M_r f ≡ b_i`` and ``M_r G ≡ R_i``;
+    * ``u ≡ R⁻¹ (v − b)``, i.e. ``R u + b − v ≡ 0``, decided once with the entries of R and b as
+      independent symbols (a rational identity) and once for the derived ``u`` itself.
+
+    Yields ``(label, expression, symbols)``; the identity holds when every expression is 0."""
+    x = list(lin.states)
+    Mf, MG = lin.M * plant.f, lin.M * plant.G
+    start = 0
+    for i, rho in enumerate(lin.relative_degree):
+        for k in range(rho):
+            r = start + k
+            if k < rho - 1:
+                yield f"row {r + 1}: M f = T_{r + 2}", Mf[r] - lin.T[r + 1], x
+                for j in range(lin.m):
+                    yield f"row {r + 1}: (M G)[{j + 1}] = 0", MG[r, j], x
+            else:
+                yield f"row {r + 1}: M f = b_{i + 1}", Mf[r] - lin.b[i], x
+                for j in range(lin.m):
+                    yield f"row {r + 1}: (M G)[{j + 1}] = R[{i + 1},{j + 1}]", MG[r, j] - lin.R[i, j], x
+        start += rho
+    m = lin.m
+    Rs = sympy.Matrix(m, m, lambda a, b: sympy.Symbol(f"r{a}{b}"))
+    bs = sympy.Matrix(m, 1, lambda a, b: sympy.Symbol(f"b{a}"))
+    vs = sympy.Matrix(lin.v)
+    generic = Rs * (Rs.adjugate() * (vs - bs) / Rs.det()) + bs - vs
+    for a in range(m):
+        yield f"R adj(R) (v - b) / det R + b = v (generic, row {a + 1})", sympy.cancel(generic[a]), list(Rs) + list(bs) + list(vs)
+    law = lin.R * lin.u + lin.b - vs
+    for a in range(m):
+        yield f"R u + b = v (row {a + 1})", law[a], x + list(lin.v)
+
+
 def check(ctx):
     lin, plant, d = ctx.lin, ctx.plant, ctx.design
-    closed = lin.M * (plant.f + plant.G * lin.u) - lin.A_c * lin.T - lin.B_c * sympy.Matrix(lin.v)
-    symbols = list(lin.states) + list(lin.v)
-    try:
-        undecided = [i for i, e in enumerate(closed) if not is_identically_zero(sympy.expand(e), symbols)]
-    except LinearizationError as exc:
-        return claim(ID, "inconclusive", "rigorous", f"the Brunovsky identity could not be decided: {exc}")
+    failed, undecided = [], []
+    for label, expr, symbols in brunovsky_pieces(plant, lin):
+        try:
+            if not is_identically_zero(sympy.expand(expr), symbols):
+                failed.append(label)
+        except LinearizationError:
+            try:
+                if not is_identically_zero(sympy.simplify(sympy.cancel(sympy.together(expr))), symbols):
+                    failed.append(label)
+            except LinearizationError:
+                undecided.append(label)
+    if failed:
+        return claim(ID, "fail", "rigorous", "M (f + G u(x, v)) differs from A_c T + B_c v: " + "; ".join(failed),
+                     witness={"identities": failed})
     if undecided:
-        return claim(ID, "fail", "rigorous", f"M (f + G u(x, v)) differs from A_c T + B_c v in row(s) "
-                                              f"{[i + 1 for i in undecided]}", witness={"rows": [i + 1 for i in undecided]})
+        return claim(ID, "inconclusive", "rigorous", "SymPy could not decide: " + "; ".join(undecided))
     missing = ctx.missing("Omega_E", "intersample_tube", "injectivity_box")
     if missing:
         return claim(ID, "inconclusive", "rigorous", f"the identity holds, but the regions were not computed "

@@ -42,8 +42,9 @@ def _version():
 
 def _parser():
     p = _Parser(prog="verifiedrmpc", description="Verified robust MPC through feedback linearization.",
-                epilog="Exit status: 0 success, 1 certificate refused, 2 bad input or usage (also when no "
-                       "command is given). Positions in messages and output count from 1.")
+                epilog="Exit status: 0 success / certified, 1 certificate refused, 2 bad input or usage (also "
+                       "when no command is given), 3 internal error or a failed campaign (no certificate written), "
+                       "130 interrupted. Positions in messages and output count from 1.")
     p.add_argument("--version", action="version", version=f"verifiedrmpc {_version()}")
     sub = p.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     sub.add_parser("plants", help="list the embedded plants")
@@ -251,17 +252,28 @@ def _progress_printer():
 def _refusal_lines(design):
     lines = [f"design refused: {reason}" for reason in design.reasons]
     if design.margins:
-        lines.append("margin table (what each tightening term uses of each row; slack after the terminal tail):")
+        lines.append("margin table (what each tightening term uses of each row, the slack left, and the slack after "
+                     "the terminal tail relative to the row):")
         lines += _margin_lines(design.margins)
     return lines
 
 
+def _num(value, width, spec):
+    """A number of a margin row; non-finite values arrive as None or strings from the JSON form."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return format(value, f"{width}{spec}")
+    return format("-" if value is None else str(value), f">{width}s")
+
+
 def _margin_lines(rows):
-    head = f"  {'row':22s} {'available':>10s} {'E_tilde':>9s} {'sum L W':>9s} {'sum KL W':>9s} {'tail':>9s} {'slack':>9s}"
+    head = (f"  {'row':22s} {'available':>10s} {'E_tilde':>9s} {'sum L W':>9s} {'sum KL W':>9s} {'tail':>9s} "
+            f"{'slack':>9s} {'(slack-tail)/avail':>18s}")
     out = [head]
     for r in rows:
-        out.append(f"  {r['row']:22s} {r['available']:10.4g} {r['E_tilde']:9.3g} {r['sum_L_W_hat']:9.3g} "
-                   f"{r['sum_KL_W_hat']:9.3g} {r.get('terminal_tail', 0.0):9.3g} {r['slack']:9.3g}")
+        out.append(f"  {r['row']:22s} {_num(r['available'], 10, '.4g')} {_num(r['E_tilde'], 9, '.3g')} "
+                   f"{_num(r['sum_L_W_hat'], 9, '.3g')} {_num(r['sum_KL_W_hat'], 9, '.3g')} "
+                   f"{_num(r.get('terminal_tail', 0.0), 9, '.3g')} {_num(r['slack'], 9, '.3g')} "
+                   f"{_num(r['slack_fraction'], 18, '.3g')}")
     return out
 
 

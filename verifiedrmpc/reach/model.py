@@ -127,6 +127,10 @@ class CompiledPlant:
         self.n, self.m = len(self.states), len(self.inputs)
         self.t = sympy.Dummy("t", real=True)
         self.tau = Fraction(int(plant.tau.p), int(plant.tau.q))
+        if not hasattr(plant.sets["U"], "lower"):
+            from ..errors import PlantError
+            raise PlantError(plant.source, "sets.U", "expected a box {lower, upper}: the inner input sets of the method "
+                             "need U as a box, found an H-polytope")
         self.U_lo, self.U_hi = set_box(plant.sets["U"], "sets.U")
         self.U_lo_inner, self.U_hi_inner = set_box_inner(plant.sets["U"], "sets.U")
         self.E_lo, self.E_hi = set_box(plant.sets["E"], "sets.E")

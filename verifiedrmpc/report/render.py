@@ -14,10 +14,19 @@ CAMPAIGN_KEYS = ("runs", "steps", "strategies", "qp_solves", "infeasible", "fall
                  "stability_violations")
 
 
+def num(value, spec=".4g"):
+    """Format a number of the certificate; non-finite values were written as None or strings."""
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        return format(value, spec)
+    return "—" if value is None else str(value)
+
+
 def _env():
     loader = jinja2.FunctionLoader(lambda name: (resources.files("verifiedrmpc.report") / "templates" / name)
                                    .read_text(encoding="utf-8"))
-    return jinja2.Environment(loader=loader, autoescape=True, undefined=jinja2.ChainableUndefined)
+    env = jinja2.Environment(loader=loader, autoescape=True, undefined=jinja2.ChainableUndefined)
+    env.filters["num"] = num
+    return env
 
 
 def _box_text(s):

@@ -25,7 +25,7 @@ Per step (paper Algorithm 1, with the gaps closed):
    ``u_k = u(x̂_k, v_{k|k})`` is checked to lie in U with a rounding error below ``ε_u`` (which
    W_sound carries).
 7. **Fallback**: when the solver fails, is inaccurate or its plan fails the check, the shifted
-   previous plan with disturbance feedback ``v_{k+j|k} = v_{k+j|k−1} + K L_{j−1} ŵ_k`` (and
+   previous plan with disturbance feedback ``v_{k+j|k} = v_{k+j|k−1} + K L_j ŵ_k`` (and
    ``K z̄`` appended) — Theorem 1's candidate, feasible whenever the previous plan was — after the
    same check; at k = 0 the barycentric combination of the verified vertex plans of the
    initial-feasibility certificate.  No unchecked input is ever returned: if neither passes, the

@@ -46,7 +46,7 @@ from .regions import displacement_bound, image_hull, set_contains_box, verify_x0
 from .tightening import box_rows, global_values, tightening_data
 from .tolerances import (AUDIT_BUDGET, AUDIT_GRID, AUDIT_TIME_PIECES, EPS_REL, MU_REL, PF_RADIUS_REL,
                          SCALE_BISECTIONS, SEARCH_AUDIT_BUDGET, SEARCH_AUDIT_TIME_PIECES,
-                         V_INNER_BUDGET, Z_SEARCH_EVALUATIONS, Z_SEARCH_STEPS)
+                         V_INNER_BUDGET, V_INNER_SHRINK, Z_SEARCH_EVALUATIONS, Z_SEARCH_STEPS)
 
 __all__ = ["Design", "design", "margin_table", "terminal_tail", "DESIGN_SET_KEYS"]
 
@@ -468,7 +468,7 @@ def design(plant, backend="fast", progress=None, z=None):
     tube_status, tube_worst = set_contains_box(X_spec, *_box_lists(audit.tube))
     if semantics == "continuous":
         checks["intersample"] = _check(tube_status, "the one-period tube from Ω under U lies in X" if tube_status == "pass"
-                                       else f"the one-period tube from Ω leaves X (coordinate/row {tube_worst})")
+                                       else f"the one-period tube from Ω leaves X ({_position(X_spec, tube_worst)})")
         if tube_status != "pass":
             refuse(checks["intersample"]["detail"])
     else:
@@ -491,7 +491,7 @@ def design(plant, backend="fast", progress=None, z=None):
     controller["r_bar"] = rb
     E_max = error_set(model, omega, r_bar=rb)
     sets["E_tilde_max"] = E_max
-    V = inner_input_lists(model, *omegaE, budget=V_INNER_BUDGET)
+    V = _shrunk(inner_input_lists(model, *omegaE, budget=V_INNER_BUDGET))
     sets["V_inner_global"] = None if V is None else Box(*V)
     eps = EPS_REL * max(max(abs(v) for v in Z[0]), max(abs(v) for v in Z[1]))
     controller["eps"] = eps
@@ -552,6 +552,15 @@ def design(plant, backend="fast", progress=None, z=None):
     return _finish(plant, lin, model, data, glob, sets, controller, margins, checks, plans, reasons, timing, info, t_start)
 
 
+def _position(spec, worst):
+    """Text of the worst violation of :func:`.regions.set_contains_box`, counting from 1."""
+    if worst is None or worst[0] is None:
+        return "by an unknown amount"
+    what = f"x{worst[0] + 1}" if hasattr(spec, "lower") else f"row {worst[0] + 1}"
+    amount = worst[1]
+    return f"{what}, by {amount:.3g}" if isinstance(amount, (int, float)) else what
+
+
 def _inner_spec_box(spec):
     lo = [constant_enclosure(v)[1] for v in spec.lower]
     hi = [constant_enclosure(v)[0] for v in spec.upper]
@@ -565,6 +574,18 @@ def _finish(plant, lin, model, data, glob, sets, controller, margins, checks, pl
     return Design(plant=plant, lin=lin, model=model, data=data, glob=glob, sets=sets, controller=controller,
                   margins=margins, checks=checks, vertex_plans=plans, status="refused" if reasons else "ok",
                   reasons=reasons, timing=timing, info=info)
+
+
+def _shrunk(V):
+    """V_inner_global pulled in by ``V_INNER_SHRINK`` of its width on each side: the box found by
+    the closed-form bounds touches ∩V(x) up to rounding, and an independent re-verification (a
+    different enclosure of the same law) must still find it inside."""
+    if V is None:
+        return None
+    lo, hi = V
+    w = [b - a for a, b in zip(lo, hi)]
+    return ([rigor.up(a + V_INNER_SHRINK * d) for a, d in zip(lo, w)],
+            [rigor.dn(b - V_INNER_SHRINK * d) for b, d in zip(hi, w)])
 
 
 def _eps_zonotope(Z, eps):

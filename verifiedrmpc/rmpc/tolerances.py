@@ -11,6 +11,9 @@ EPS_REL = 2.0 ** -30
 #: μ, the QP's solve margin, relative to (1 + |right-hand side|) of each row: a float solution
 #: that violates rows by the solver's tolerance still meets the unmargined rows.
 MU_REL = 1e-6
+#: V_inner_global is pulled in by this fraction of its width on each side (so that another
+#: enclosure of the same law re-verifies it with room to spare).
+V_INNER_SHRINK = 2.0 ** -20
 #: Bisection pieces for V_inner_global = V̲(Ω ⊕ E) (offline).
 V_INNER_BUDGET = 512
 #: The W audit of the final design: initial pieces per axis, total pieces, time pieces.

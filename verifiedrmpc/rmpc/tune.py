@@ -136,7 +136,7 @@ def controller_block(plant, result):
         return "# no gain found: " + "; ".join(result.get("reasons", []))
     n = plant.n
     Q = [[result["Q"][i] if i == j else 0 for j in range(n)] for i in range(n)]
-    lines = ["[controller]", f"tau = {plant.tau}", f"N = {plant.N}",
+    lines = ["[controller]", f'tau = "{plant.tau}"', f"N = {plant.N}",
              "Q = [" + ", ".join("[" + ", ".join(f"{v:g}" for v in row) + "]" for row in Q) + "]",
              "R = [" + ", ".join("[" + ", ".join("1" if i == j else "0" for j in range(plant.m)) + "]"
                                  for i in range(plant.m)) + "]",

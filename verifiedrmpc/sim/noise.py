@@ -36,17 +36,29 @@ class NoiseStrategy:
         w = hi - lo
         self.lo, self.hi = lo + _SHRINK * w, hi - _SHRINK * w
         n = lo.size
-        self.vertices = np.array([np.where(np.array(c) == 1, self.hi, self.lo)
-                                  for c in itertools.product([0, 1], repeat=n)])
+        spec = model.plant.sets["E"]
+        if hasattr(spec, "lower"):
+            self.vertices = np.array([np.where(np.array(c) == 1, self.hi, self.lo)
+                                      for c in itertools.product([0, 1], repeat=n)])
+        else:
+            self.vertices = _polytope_vertices(spec)
         self.fixed = self.vertices[rng.integers(len(self.vertices))]
         self.signs = rng.integers(0, 2, n)
 
+    def _uniform(self):
+        if hasattr(self.model.plant.sets["E"], "lower"):
+            return self.lo + (self.hi - self.lo) * self.rng.random(self.lo.size)
+        weights = self.rng.dirichlet(np.ones(len(self.vertices)))        # a point of the hull of E's vertices
+        return weights @ self.vertices
+
     def __call__(self, k, x):
         if self.name == "uniform":
-            return self.lo + (self.hi - self.lo) * self.rng.random(self.lo.size)
+            return self._uniform()
         if self.name == "vertex":
             return self.vertices[self.rng.integers(len(self.vertices))]
         if self.name == "bang-bang":
+            if not hasattr(self.model.plant.sets["E"], "lower"):
+                return self.vertices[(k % 2) * (len(self.vertices) // 2)]
             s = self.signs if k % 2 == 0 else 1 - self.signs
             return np.where(s == 1, self.hi, self.lo)
         if self.name == "bias":
@@ -54,8 +66,7 @@ class NoiseStrategy:
         return self._adversarial(x)
 
     def _adversarial(self, x):
-        candidates = list(self.vertices) + [self.lo + (self.hi - self.lo) * self.rng.random(self.lo.size)
-                                            for _ in range(_SAMPLES)]
+        candidates = list(self.vertices) + [self._uniform() for _ in range(_SAMPLES)]
         rows = None if self.controller is None else getattr(self.controller, "next_rows", None)
         if rows is None:
             return candidates[self.rng.integers(len(candidates))]
@@ -69,6 +80,29 @@ class NoiseStrategy:
             if slack < best_slack:
                 best, best_slack = e, slack
         return best
+
+
+def _polytope_vertices(spec):
+    """Vertices of an H-polytope E pulled toward 0 by a relative 1e-9, kept only where exact
+    rational arithmetic confirms them inside E (so every drawn error is a true element of E)."""
+    from fractions import Fraction
+
+    from ..reach.model import constant_enclosure
+    from ..sets import HPolytope
+    A = np.array([[float(a) for a in row] for row in spec.A])
+    b_in = np.array([constant_enclosure(v)[0] for v in spec.b])
+    V = HPolytope(A, b_in).vertices() * (1.0 - _SHRINK)
+    def exact(e):
+        return Fraction(int(e.p), int(e.q)) if getattr(e, "is_Rational", False) else None
+    A_ex = [[exact(a) for a in row] for row in spec.A]
+    b_ex = [exact(v) for v in spec.b]
+    if any(a is None for row in A_ex for a in row) or any(v is None for v in b_ex):
+        return np.zeros((1, A.shape[1]))         # irrational data: only 0 is surely inside
+    keep = []
+    for v in V:
+        if all(sum(a * Fraction(float(x)) for a, x in zip(row, v)) <= bb for row, bb in zip(A_ex, b_ex)):
+            keep.append(v)
+    return np.array(keep) if keep else np.zeros((1, A.shape[1]))
 
 
 def disturbance_sequence(model, rng, pieces=2):
