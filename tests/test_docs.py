@@ -71,6 +71,22 @@ def test_relative_links_and_anchors_resolve():
     assert checked > 20
 
 
+def test_tables_have_as_many_cells_in_every_row_as_in_their_header():
+    """A ``|`` inside a code span still splits a Markdown table cell unless written ``\\|``."""
+    for path in DOCS.glob("*.md"):
+        header, in_code = None, False
+        for number, line in enumerate(path.read_text(encoding="utf-8").splitlines(), 1):
+            if line.startswith("```"):
+                in_code = not in_code
+                continue
+            if in_code or not line.startswith("|"):
+                header = None
+                continue
+            cells = len(re.findall(r"(?<!\\)\|", line))
+            header = cells if header is None else header
+            assert cells == header, f"{path.name}:{number}: {cells - 1} cells, the header has {header - 1}"
+
+
 def test_example_page_quotes_the_plant_file_as_it_is():
     quoted = re.search(r"```toml\n(.*?)```", EXAMPLE, re.S).group(1)
     body = "".join(ln + "\n" for ln in PLANT.read_text(encoding="utf-8").splitlines() if not ln.startswith("#"))
