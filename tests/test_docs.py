@@ -136,7 +136,7 @@ def test_worked_example_is_certified_with_the_numbers_the_page_quotes(tmp_path, 
     assert sets["Z"]["upper"] == pytest.approx([0.3558171994844451, 0.5980120999738574], rel=1e-6)
     assert sets["X0"]["upper"] == pytest.approx([0.250531446121372, 0.4210612539854992], rel=1e-6)
     assert sets["W_sound"]["upper"] == pytest.approx([0.00025110205057371076, 0.00680144527934389], rel=1e-6)
-    assert sets["V_inner_global"]["upper"] == pytest.approx([2.5814862493426727], rel=1e-9)
+    assert sets["V_inner_global"]["upper"] == pytest.approx([2.581481325548404], rel=1e-9)
     assert sets["intersample_tube"]["upper"] == pytest.approx([0.4306905267617382, 0.9349045053914536], rel=1e-6)
     assert len(sets["C_p"]["b"]) == 12
     margins = cert["design"]["margins"]
@@ -158,7 +158,7 @@ def test_worked_example_is_certified_with_the_numbers_the_page_quotes(tmp_path, 
     html = html_path.read_text(encoding="utf-8")
     assert "Verdict: certified" in html
     # the page quotes these very numbers
-    for quoted in ("0.3558171994844451", "0.00680144527934389", "[-2.5814862493426727]", "[3, 3, 0, 3, 1]",
+    for quoted in ("0.3558171994844451", "0.00680144527934389", "[-2.581481325548404]", "[3, 3, 0, 3, 1]",
                    "150 QP solves", "radius 0.1964", "slack 0.337"):
         assert quoted in EXAMPLE, quoted
 
@@ -189,9 +189,9 @@ def test_envelope_of_the_estimation_error(e, status):
     assert sentence in " ".join(EXAMPLE.split())
 
 
-def test_angle_dependent_torque_gain_is_refused_by_v_inner_sound_only():
-    """docs/method.md section 18 and docs/example.md section 6 describe this limitation; when the
-    design gains a margin on V_inner_global this test fails, and both pages must be updated."""
+def test_angle_dependent_torque_gain_passes_v_inner_sound():
+    """docs/example.md: with R = 1 + 0.3 cos(theta) the design is ok and V_inner_global, pulled in
+    by the design's margin, re-verifies."""
     from proofs_checks import v_inner_sound
     from proofs_checks.base import Context
     text = PLANT.read_text(encoding="utf-8").replace('G = [["0"], ["1"]]', 'G = [["0"], ["1 + 0.3*cos(theta)"]]')
@@ -199,6 +199,6 @@ def test_angle_dependent_torque_gain_is_refused_by_v_inner_sound_only():
     d = vr.design(plant)
     assert d.ok
     result = v_inner_sound.check(Context(plant=plant, lin=d.lin, design=d, model=d.model, backend="fast"))
-    assert result["status"] == "inconclusive"
+    assert result["status"] == "pass"
     flat = " ".join(EXAMPLE.split())
-    assert 'G = [["0"], ["1 + 0.3*cos(theta)"]]' in flat and "3.0000000000000018" in flat
+    assert 'G = [["0"], ["1 + 0.3*cos(theta)"]]' in flat and "pulls `V_inner_global` in by 2⁻²⁰" in flat
