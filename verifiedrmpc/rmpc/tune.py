@@ -63,7 +63,7 @@ def _lqr(A, B, q):
         return None
 
 
-def _search(A, B, sets, candidates, rng, say):
+def _search(A, B, sets, candidates, rng, say, K0=None):
     n = A.shape[0]
     W_hat, E_max, Z, V = sets
     tries = [np.array([3.0 - k * s for k in range(n)]) for s in (0.0, 0.5, 1.0, 1.5)]
@@ -78,6 +78,11 @@ def _search(A, B, sets, candidates, rng, say):
         if value > best[0]:
             best = (value, q, K)
     say(f"tune: best LQR weights log10 Q = {np.round(best[1], 2).tolist()}: worst slack {best[0]:.4g}")
+    if K0 is not None:
+        v0 = margin_objective(A, B, K0, W_hat, E_max, Z, V)
+        say(f"tune: the current gain: worst slack {v0:.4g}")
+        if v0 > best[0]:
+            best = (v0, best[1], K0)
     value, q, K = best
     res = scipy.optimize.minimize(lambda k: -margin_objective(A, B, k.reshape(K.shape), W_hat, E_max, Z, V),
                                   K.ravel(), method="Nelder-Mead",
@@ -117,7 +122,7 @@ def tune(plant, candidates=48, seed=0, progress=None, rounds=2):
                 break
             return {"Q": None, "K": None, "worst_slack_fraction": -np.inf, "status": d.status, "reasons": d.reasons}
         A, B = d.controller["A"], d.controller["B"]
-        value, q, K = _search(A, B, sets, candidates, rng, say)
+        value, q, K = _search(A, B, sets, candidates, rng, say, K0=np.asarray(d.controller["K"], dtype=float))
         Qm = sympy.diag(*[sympy.Rational(str(float(f"{10.0 ** v:.4g}"))) for v in q])
         Km = sympy.Matrix([[sympy.Rational(repr(float(v))) for v in row] for row in K])
         current = dataclasses.replace(plant, Q=Qm, R=sympy.eye(plant.m), K=Km)
