@@ -13,7 +13,7 @@ validated reach step, error set or audit.
 import contextlib
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import strategies as st
 
 from . import properties as props
@@ -49,7 +49,10 @@ def vr_plant(request):
 
 
 def _settings(config):
+    # no shrinking: a failure message carries its whole witness (box, point, value, bound), and
+    # shrinking an example of these properties takes minutes
     return settings(max_examples=config.getoption("vr_examples"), deadline=None,
+                    phases=[Phase.explicit, Phase.reuse, Phase.generate],
                     suppress_health_check=[HealthCheck.too_slow, HealthCheck.filter_too_much,
                                            HealthCheck.data_too_large])
 
