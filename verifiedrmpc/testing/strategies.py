@@ -2,8 +2,9 @@
 estimation errors and inputs.
 
 Every point a strategy here draws is a float64 array that lies in the *exact* set it is drawn
-from: box sets are sampled in their float box rounded inward (``[0.0227]`` stands for the
-rational 227/10000, so the float upper end used is the largest double not above it), and
+from: box sets are sampled in their float box rounded inward (``0.0227`` stands for the
+rational 227/10000 and ``pi/3`` for the irrational, so the float upper end used is the largest
+double not above it), and
 H-polytope sets are sampled in their bounding box and kept only when an exact rational test
 (outward enclosures of irrational data) shows ``A x <= b``.  Boxes drawn by :func:`boxes` include
 points (width 0), one-ulp boxes, tiny and wide ones, and boxes touching the region's faces.
@@ -50,25 +51,28 @@ def _as_region(lower, upper, what="box"):
     bad = np.flatnonzero(lo > hi)
     if bad.size:
         i = int(bad[0])
-        raise SetError(f"{what}: expected lower <= upper, got lower[{i + 1}] = {lo[i]!r} > upper[{i + 1}] = {hi[i]!r}")
+        raise SetError(f"{what}: expected lower <= upper, got lower[{i + 1}] = {float(lo[i])!r} > "
+                       f"upper[{i + 1}] = {float(hi[i])!r}")
     return lo, hi
 
 
-def _sub_box(lo, hi, centre, widths):
-    """The box of relative ``widths`` around the point at ``centre`` (fractions), clipped to [lo, hi]."""
+def _sub_box(lo, hi, place, widths):
+    """The box of relative ``widths`` whose lower corner sits at the fractions ``place`` of the
+    room left in ``[lo, hi]`` (0: on the lower face, 1: on the upper face)."""
     span = hi - lo
-    c = np.clip(lo + span * np.asarray(centre, dtype=float), lo, hi)
-    out_lo, out_hi = c.copy(), c.copy()
-    for j, w in enumerate(widths):
+    out_lo, out_hi = lo.copy(), hi.copy()
+    for j, (f, w) in enumerate(zip(place, widths)):
+        if w == 1.0:
+            continue                                          # the whole extent, exactly
         if w == "ulp":
-            if c[j] < hi[j]:
-                out_hi[j] = min(hi[j], math.nextafter(c[j], math.inf))
-            elif c[j] > lo[j]:
-                out_lo[j] = max(lo[j], math.nextafter(c[j], -math.inf))
+            a = min(hi[j], lo[j] + f * span[j])
+            if a < hi[j]:
+                out_lo[j], out_hi[j] = a, math.nextafter(a, math.inf)
+            else:
+                out_lo[j], out_hi[j] = max(lo[j], math.nextafter(a, -math.inf)), a
             continue
-        half = 0.5 * float(w) * span[j]
-        out_lo[j] = max(lo[j], c[j] - half)
-        out_hi[j] = min(hi[j], c[j] + half)
+        a = min(hi[j], lo[j] + f * (1.0 - float(w)) * span[j])
+        out_lo[j], out_hi[j] = a, min(hi[j], a + float(w) * span[j])
     return out_lo, out_hi
 
 
@@ -83,7 +87,9 @@ def boxes(lower, upper, widths=RELATIVE_WIDTHS):
     widths : sequence
         Relative widths to draw from, per coordinate or one for all coordinates (either, at
         random); numbers in ``[0, 1]`` and ``"ulp"`` (a one-ulp box).  The default includes points,
-        one-ulp, tiny and whole-region boxes.
+        one-ulp, tiny and whole-region boxes.  A box of relative width ``w`` is placed anywhere
+        in the region, touching a face when the drawn place is 0 or 1 (it is never clipped, so
+        wide boxes are as wide as drawn).
 
     Returns
     -------
@@ -148,10 +154,34 @@ def _enclosure(value):
     return constant_enclosure(value)
 
 
+def _inward(value, up):
+    """The double nearest to the exact number ``value`` on the inside: the smallest double
+    ``>= value`` (``up``) or the largest ``<= value``; decided by exact SymPy comparison, or the
+    library's outward enclosure when SymPy cannot decide."""
+    import sympy
+    try:
+        f = float(sympy.N(value, 40))
+        for _ in range(4):
+            r = sympy.Rational(f)
+            ok = (r >= value) if up else (r <= value)
+            if ok is sympy.true or ok is True:
+                step = math.nextafter(f, -math.inf if up else math.inf)
+                closer = (sympy.Rational(step) >= value) if up else (sympy.Rational(step) <= value)
+                if closer is sympy.true or closer is True:
+                    f = step
+                    continue
+                return f
+            f = math.nextafter(f, math.inf if up else -math.inf)
+    except (TypeError, ValueError):
+        pass
+    lo, hi = _enclosure(value)
+    return hi if up else lo
+
+
 def _inner_box(spec, what):
     """The float box inside an exact box spec (ends rounded inward); SetError if it is empty."""
-    lo = np.array([_enclosure(v)[1] for v in spec.lower])
-    hi = np.array([_enclosure(v)[0] for v in spec.upper])
+    lo = np.array([_inward(v, True) for v in spec.lower])
+    hi = np.array([_inward(v, False) for v in spec.upper])
     # a degenerate exact coordinate at an irrational value has no double inside it
     bad = np.flatnonzero(lo > hi)
     if bad.size:
