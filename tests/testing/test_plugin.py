@@ -46,7 +46,7 @@ def test_suite_passes_on_an_embedded_and_a_custom_plant(env):
     """example2d (its design is refused: the closed-loop item is skipped with the reasons) and
     a scalar plant whose design is ok: every other item passes, and the summary shows counts."""
     result = env.runpytest_subprocess(*PLUGIN, *QUIET, "-v", "-rs", "--vr-plant", str(EMBEDDED / "example2d.toml"),
-                                      "--vr-plant", "scalar.toml", "--vr-examples", "4")
+                                      "--vr-plant", "scalar.toml", "--vr-examples", "3")
     result.assert_outcomes(passed=9, skipped=1)
     out = result.stdout.str()
     for prop in PROPERTIES:

@@ -81,7 +81,7 @@ def _sources(values):
     return out
 
 
-def _ids(sources, plants):
+def _ids(sources):
     """Item ids: the file stem (or embedded name), the full text where stems repeat."""
     stems = [Path(s).stem if s.endswith(".toml") else s for s in sources]
     return [stem if stems.count(stem) == 1 else src for stem, src in zip(stems, sources)]
@@ -102,7 +102,7 @@ def pytest_configure(config):
             plants.append(load_plant(source))
         except PlantError as exc:
             raise pytest.UsageError(f"--vr-plant: {exc}") from None
-    config.stash[PLANTS_KEY] = [PlantEntry(s, i, p) for s, i, p in zip(sources, _ids(sources, plants), plants)]
+    config.stash[PLANTS_KEY] = [PlantEntry(s, i, p) for s, i, p in zip(sources, _ids(sources), plants)]
 
 
 class SuiteModule(pytest.Module):

@@ -46,7 +46,7 @@ def _check(ok, message):
 
 
 def _fl(values):
-    return [float(v) for v in np.ravel(values)]
+    return None if values is None else [float(v) for v in np.ravel(values)]
 
 
 def _box_text(lo, hi):
