@@ -28,7 +28,7 @@ import sympy
 from .tolerances import (AUDIT_BUDGET, AUDIT_GRID, CHECK_PREC, CLOSED_LOOP_RUNS, CLOSED_LOOP_STEPS, DENSE_POINTS,
                          HP_ERROR_REL)
 from .truth import (DomainConditions, HighPrecision, Reference, SimulationError, Simulator, domain_error_reason,
-                    mpf_of, outside)
+                    inner_box, mpf_of, outside)
 
 __all__ = ["PlantUnderTest", "FunctionUnderTest", "Tally", "NotApplicable", "check_enclosures",
            "check_reach_step", "check_error_set", "check_w_audit", "check_closed_loops", "reference_points"]
@@ -130,7 +130,8 @@ class PlantUnderTest:
         self.XE_lo = np.nextafter(self.X_lo + self.E_lo, -np.inf)
         self.XE_hi = np.nextafter(self.X_hi + self.E_hi, np.inf)
         self.U_lo, self.U_hi = np.array(m.U_lo), np.array(m.U_hi)
-        self.U_lo_inner, self.U_hi_inner = np.array(m.U_lo_inner), np.array(m.U_hi_inner)
+        # the float box inside the exact U, ends rounded to the nearest double inside
+        self.U_lo_inner, self.U_hi_inner = inner_box(self.plant.sets["U"], "sets.U")
         self._design = None
 
     def __repr__(self):

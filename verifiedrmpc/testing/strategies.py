@@ -24,12 +24,12 @@ See ``docs/testing.md`` for more.
 """
 
 import math
-from fractions import Fraction
 
 import numpy as np
 from hypothesis import strategies as st
 
 from ..errors import DimensionError, SetError
+from .truth import h_contains, inner_box
 
 __all__ = ["boxes", "box_points", "plant_states", "estimation_errors", "inputs", "disturbances", "RELATIVE_WIDTHS",
            "REGIONS"]
@@ -149,68 +149,14 @@ def _plant(plant):
     return plant if isinstance(plant, Plant) else load_plant(plant)
 
 
-def _enclosure(value):
-    from ..reach.model import constant_enclosure
-    return constant_enclosure(value)
-
-
-def _inward(value, up):
-    """The double nearest to the exact number ``value`` on the inside: the smallest double
-    ``>= value`` (``up``) or the largest ``<= value``; decided by exact SymPy comparison, or the
-    library's outward enclosure when SymPy cannot decide."""
-    import sympy
-    try:
-        f = float(sympy.N(value, 40))
-        for _ in range(4):
-            r = sympy.Rational(f)
-            ok = (r >= value) if up else (r <= value)
-            if ok is sympy.true or ok is True:
-                step = math.nextafter(f, -math.inf if up else math.inf)
-                closer = (sympy.Rational(step) >= value) if up else (sympy.Rational(step) <= value)
-                if closer is sympy.true or closer is True:
-                    f = step
-                    continue
-                return f
-            f = math.nextafter(f, math.inf if up else -math.inf)
-    except (TypeError, ValueError):
-        pass
-    lo, hi = _enclosure(value)
-    return hi if up else lo
-
-
-def _inner_box(spec, what):
-    """The float box inside an exact box spec (ends rounded inward); SetError if it is empty."""
-    lo = np.array([_inward(v, True) for v in spec.lower])
-    hi = np.array([_inward(v, False) for v in spec.upper])
-    # a degenerate exact coordinate at an irrational value has no double inside it
-    bad = np.flatnonzero(lo > hi)
-    if bad.size:
-        raise SetError(f"{what}: coordinate {int(bad[0]) + 1} has no double inside the exact set "
-                       f"[{spec.lower[bad[0]]}, {spec.upper[bad[0]]}]")
-    return lo, hi
-
-
-def _h_contains(spec, x):
-    """Exact test ``A x <= b`` for floats ``x`` (outward enclosures of irrational entries)."""
-    xs = [Fraction(float(v)) for v in x]
-    for row, b in zip(spec.A, spec.b):
-        lhs = Fraction(0)
-        for a, xj in zip(row, xs):
-            a_lo, a_hi = _enclosure(a)
-            lhs += max(Fraction(a_lo) * xj, Fraction(a_hi) * xj)
-        if lhs > Fraction(_enclosure(b)[0]):
-            return False
-    return True
-
-
 def _set_points(spec, what, with_zero=False):
     """Points of an exact plant set: a box's inner float box, or an H-polytope (filtered)."""
     if hasattr(spec, "lower"):
-        lo, hi = _inner_box(spec, what)
+        lo, hi = inner_box(spec, what)
         return box_points(lo, hi)
     from ..reach.model import set_box
     lo, hi = set_box(spec, what)
-    inside = box_points(lo, hi).filter(lambda x: _h_contains(spec, x))
+    inside = box_points(lo, hi).filter(lambda x: h_contains(spec, x))
     if with_zero:
         return st.one_of(st.just(np.zeros(len(lo))), inside)
     return inside
@@ -240,8 +186,8 @@ def plant_states(plant, region="X"):
         X, E = p.sets["X"], p.sets["E"]
         if not (hasattr(X, "lower") and hasattr(E, "lower")):
             raise SetError("plant_states: region 'X+E' needs X and E as boxes (lower/upper)")
-        xlo, xhi = _inner_box(X, "sets.X")
-        elo, ehi = _inner_box(E, "sets.E")
+        xlo, xhi = inner_box(X, "sets.X")
+        elo, ehi = inner_box(E, "sets.E")
         # inward rounding of the sums keeps the float box inside X ⊕ E
         lo = np.nextafter(xlo + elo, np.inf)
         hi = np.nextafter(xhi + ehi, -np.inf)

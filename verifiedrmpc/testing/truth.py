@@ -1,6 +1,7 @@
 """Reference values for the soundness property suite: SymPy expressions at 200 bits with an
 error bar, the domain conditions of their intermediates, whether a ``DomainError`` is
-justified, and SciPy DOP853 simulations at two tolerances.
+justified, SciPy DOP853 simulations at two tolerances, and exact membership in plant sets (the float box
+inside an exact box; ``A x <= b`` decided with rationals).
 
 Nothing here uses the library's interval evaluators except :func:`domain_error_reason`, which
 re-encloses the *argument* of an intermediate on its own to see whether it leaves its domain.
@@ -8,18 +9,21 @@ A reference value comes with an error bar and counts *in favour* of the claim it
 with: a check reports a violation only on a clear miss (sampling can only refute).
 """
 
+import math
 from dataclasses import dataclass
+from fractions import Fraction
 
 import mpmath
 import numpy as np
 import sympy
 from scipy.integrate import solve_ivp
 
+from ..errors import SetError
 from .tolerances import (CHECK_PREC, HP_ERROR_FACTOR, HP_ERROR_REL, HP_PREC, SIM_ATOL, SIM_ATOL_CHECK,
                          SIM_ERROR_FACTOR, SIM_ERROR_REL, SIM_RTOL, SIM_RTOL_CHECK)
 
 __all__ = ["Reference", "HighPrecision", "DomainConditions", "domain_error_reason", "Simulator",
-           "SimulationError", "entries", "mpf_of", "outside"]
+           "SimulationError", "entries", "mpf_of", "outside", "inner_box", "h_contains"]
 
 #: Kinds of domain condition: the argument must be >= 0, > 0, != 0, in [-1, 1], or off a tan pole.
 KINDS = ("nonneg", "pos", "nonzero", "unit", "tan")
@@ -292,6 +296,60 @@ def domain_error_reason(err, conditions, lo, hi, backend, form, points=(), depth
             return (f"{c.text} needs {_KIND_TEXT[c.kind]}, and its argument {c.argument} is enclosed in "
                     f"[{alo!r}, {ahi!r}] on the box")
     return None
+
+
+# ------------------------------------------------------------------------- exact sets
+def _enclosure(value):
+    from ..reach.model import constant_enclosure
+    return constant_enclosure(value)
+
+
+def _inward(value, up):
+    """The double nearest to the exact number ``value`` on the inside: the smallest double
+    ``>= value`` (``up``) or the largest ``<= value``; decided by exact SymPy comparison, or the
+    library's outward enclosure when SymPy cannot decide."""
+    try:
+        f = float(sympy.N(value, 40))
+        for _ in range(4):
+            r = sympy.Rational(f)
+            ok = (r >= value) if up else (r <= value)
+            if ok is sympy.true or ok is True:
+                step = math.nextafter(f, -math.inf if up else math.inf)
+                closer = (sympy.Rational(step) >= value) if up else (sympy.Rational(step) <= value)
+                if closer is sympy.true or closer is True:
+                    f = step
+                    continue
+                return f
+            f = math.nextafter(f, math.inf if up else -math.inf)
+    except (TypeError, ValueError):
+        pass
+    lo, hi = _enclosure(value)
+    return hi if up else lo
+
+
+def inner_box(spec, what="set"):
+    """The float box inside an exact box spec (ends rounded inward); SetError if it is empty."""
+    lo = np.array([_inward(v, True) for v in spec.lower])
+    hi = np.array([_inward(v, False) for v in spec.upper])
+    # a degenerate exact coordinate at an irrational value has no double inside it
+    bad = np.flatnonzero(lo > hi)
+    if bad.size:
+        raise SetError(f"{what}: coordinate {int(bad[0]) + 1} has no double inside the exact set "
+                       f"[{spec.lower[bad[0]]}, {spec.upper[bad[0]]}]")
+    return lo, hi
+
+
+def h_contains(spec, x):
+    """Exact test ``A x <= b`` for floats ``x`` (outward enclosures of irrational entries)."""
+    xs = [Fraction(float(v)) for v in x]
+    for row, b in zip(spec.A, spec.b):
+        lhs = Fraction(0)
+        for a, xj in zip(row, xs):
+            a_lo, a_hi = _enclosure(a)
+            lhs += max(Fraction(a_lo) * xj, Fraction(a_hi) * xj)
+        if lhs > Fraction(_enclosure(b)[0]):
+            return False
+    return True
 
 
 # --------------------------------------------------------------------------- simulation
