@@ -9,7 +9,6 @@ entry-point runs are subprocesses with ``PYTHONPATH`` set to the tree under test
 
 import os
 import re
-import sys
 from pathlib import Path
 
 import pytest
@@ -139,7 +138,8 @@ CORRUPTIONS = {
         real = reach.audit_w
         def shrunk(model, region, **kw):
             a = real(model, region, **kw)
-            return dataclasses.replace(a, W_sound=Box(0.5 * np.asarray(a.W_sound.lower), 0.5 * np.asarray(a.W_sound.upper)))
+            W = a.W_sound
+            return dataclasses.replace(a, W_sound=Box(0.5 * np.asarray(W.lower), 0.5 * np.asarray(W.upper)))
         mp.setattr(reach, "audit_w", shrunk)
 ''', "test_w_sound_contains_sampled_data_mismatches", "*the mismatch w_1 = * of W_sound*"),
     "true plant": ('''
@@ -197,3 +197,26 @@ def test_loads_through_the_entry_point_once(env, monkeypatch, extra):
     assert result.ret == pytest.ExitCode.OK, result.stderr.str()
     assert "already registered" not in result.stderr.str()
     assert "5 tests collected" in result.stdout.str()
+
+
+ZERO_DYNAMICS = SCALAR.replace('states = ["x"]', 'states = ["x", "y"]').replace(
+    'f = ["0.2*sin(x)"]\nG = [["1"]]', 'f = ["y", "-x"]\nG = [["1"], ["0"]]').replace(
+    "lower = [-1], upper = [1] }\nU", "lower = [-1, -1], upper = [1, 1] }\nU").replace(
+    "E = { lower = [-0.01], upper = [0.01] }", "E = { lower = [-0.01, -0.01], upper = [0.01, 0.01] }")
+
+
+def test_a_plant_that_cannot_be_linearized_errors_every_item(env):
+    env.makefile(".toml", zero=ZERO_DYNAMICS)
+    result = _inline(env, "--vr-plant", "zero.toml")
+    result.assert_outcomes(errors=5)
+    result.stdout.fnmatch_lines(["*--vr-plant zero.toml: LinearizationError: zero.toml: relative degree*"])
+
+
+def test_a_plant_path_outside_the_directory_warns_about_the_rootdir(env, tmp_path_factory):
+    elsewhere = tmp_path_factory.mktemp("elsewhere") / "far.toml"
+    elsewhere.write_text(SCALAR, encoding="utf-8")
+    result = _inline(env, "--co", "-q", "--vr-plant", str(elsewhere))
+    result.stdout.fnmatch_lines([f"*PytestConfigWarning: --vr-plant {elsewhere}: pytest took this file for a test "
+                                 f"path when it chose the rootdir*write --vr-plant={elsewhere}*"])
+    quiet = _inline(env, "--co", "-q", f"--vr-plant={elsewhere}")
+    assert "PytestConfigWarning" not in quiet.stdout.str()

@@ -67,7 +67,7 @@ def test_boxes_are_sub_boxes(box):
     ("a point", lambda b: np.array_equal(b[0], b[1])),
     ("a one-ulp box", lambda b: all(h == math.nextafter(l, math.inf) for l, h in zip(b[0][[0, 2]], b[1][[0, 2]]))),
     ("the whole region", lambda b: np.array_equal(b[0], REGION[0]) and np.array_equal(b[1], REGION[1])),
-    ("a tiny box", lambda b: np.all(b[1][[0, 2]] - b[0][[0, 2]] > 1e-13) and np.all(b[1][[0, 2]] - b[0][[0, 2]] < 1e-5)),
+    ("a tiny box", lambda b: np.all((b[1] - b[0])[[0, 2]] > 1e-13) and np.all((b[1] - b[0])[[0, 2]] < 1e-5)),
     ("a box on a face", lambda b: b[0][0] == -1.0 and b[1][0] < 1.0),
 ])
 def test_boxes_reach_the_hard_cases(what, condition):

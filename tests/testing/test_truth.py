@@ -84,12 +84,14 @@ def test_domain_error_from_the_argument_enclosure():
 
 def test_unjustified_domain_errors():
     dc = DomainConditions(sympy.sqrt(x) + sympy.log(y), (x, y))
-    assert domain_error_reason(_err(), dc, [1.0, 1.0], [2.0, 2.0], "fast", "both", points=[np.array([1.5, 1.5])]) is None
+    inside = [np.array([1.5, 1.5])]
+    assert domain_error_reason(_err(), dc, [1.0, 1.0], [2.0, 2.0], "fast", "both", points=inside) is None
     # the error names log(y), which is defined on the box; sqrt(x) is not, but was not named
     assert domain_error_reason(_err("log(y)"), dc, [-1.0, 1.0], [1.0, 2.0], "fast", "natural",
                                points=[np.array([-1.0, 1.0])]) is None
     # nothing with a domain at all
-    assert domain_error_reason(_err(), DomainConditions(x * y, (x, y)), [-1.0, -1.0], [1.0, 1.0], "fast", "both") is None
+    no_domain = DomainConditions(x * y, (x, y))
+    assert domain_error_reason(_err(), no_domain, [-1.0, -1.0], [1.0, 1.0], "fast", "both") is None
 
 
 def test_the_mean_value_form_may_refuse_where_only_the_slope_is_undefined():

@@ -103,6 +103,25 @@ def pytest_configure(config):
         except PlantError as exc:
             raise pytest.UsageError(f"--vr-plant: {exc}") from None
     config.stash[PLANTS_KEY] = [PlantEntry(s, i, p) for s, i, p in zip(sources, _ids(sources), plants)]
+    _warn_if_rootdir_took_the_plant(config)
+
+
+def _warn_if_rootdir_took_the_plant(config):
+    """pytest picks its rootdir before plugin options are known, so ``--vr-plant PATH`` (a
+    separate argument) counts as a test path there; without a configuration file, a plant file
+    outside the invocation directory may then move the rootdir (and hide conftest fixtures)."""
+    if config.inipath is not None:
+        return
+    args = list(config.invocation_params.args)
+    here = Path(config.invocation_params.dir).resolve()
+    for flag, value in zip(args, args[1:]):
+        if flag != "--vr-plant":
+            continue
+        path = Path(here, value).resolve()
+        if path.exists() and here not in path.parents:
+            config.issue_config_time_warning(pytest.PytestConfigWarning(
+                f"--vr-plant {value}: pytest took this file for a test path when it chose the rootdir "
+                f"({config.rootpath}); write --vr-plant={value} to keep the rootdir of {here}"), stacklevel=2)
 
 
 class SuiteModule(pytest.Module):
@@ -110,6 +129,7 @@ class SuiteModule(pytest.Module):
     outside the rootdir, and must be the module the package already holds)."""
 
     def _getobj(self):
+        # pytest's hook for a collector's object (``Module.obj``); the default imports from a path
         import importlib
         return importlib.import_module("verifiedrmpc.testing.suite")
 

@@ -114,7 +114,8 @@ def test_reach_steps_contain_simulated_states(vr_plant, request):
         @given(data=st.data())
         def run(data):
             S = data.draw(vst.boxes(put.X_lo, put.X_hi, widths=STEP_WIDTHS), label="S")
-            U = data.draw(st.one_of(st.none(), vst.boxes(put.U_lo_inner, put.U_hi_inner)), label="U (None: the plant's)")
+            U = data.draw(st.one_of(st.none(), vst.boxes(put.U_lo_inner, put.U_hi_inner)),
+                          label="U (None: the plant's)")
             ulo, uhi = (put.U_lo_inner, put.U_hi_inner) if U is None else U
             samples = data.draw(st.lists(st.tuples(vst.box_points(*S), vst.box_points(ulo, uhi),
                                                    vst.disturbances(put.plant)),
