@@ -24,7 +24,7 @@ from .tolerances import POINTS_PER_BOX, SAMPLES_PER_AUDIT, SAMPLES_PER_ERROR_SET
 pytestmark = getattr(pytest.mark, MARKER)
 
 #: Relative widths of the drawn boxes, per property (sub-boxes of X, or of X ⊕ E for property 1).
-STEP_WIDTHS = (0.0, "ulp", 1e-9, 1e-4, 1e-2, 0.05, 0.2)
+STEP_WIDTHS = (0.0, "ulp", 1e-9, 1e-4, 1e-2, 0.05, 0.2, 1.0)
 ERROR_SET_WIDTHS = vst.RELATIVE_WIDTHS
 AUDIT_WIDTHS = (0.0, 1e-3, 0.02, 0.1, 0.3)
 #: Corners among the reference points of a box (property 1); the rest are interior points.
