@@ -157,8 +157,10 @@ def _endpoint(model, Slo, Shi, Ulo, Uhi, h, Blo, Bhi):
     if out is None:
         raise ReachError(f"validated step: the Taylor endpoint and the a-priori enclosure are disjoint "
                          f"(box {Slo}..{Shi}, step {h}); the plant's expressions may not be smooth")
-    # how much of the end box the remainder makes up (a sub-step is taken when it dominates)
-    share = max(((b - a) / max(d - c, _TINY) for a, b, c, d in zip(rlo, rhi, *out)), default=0.0)
+    # how much of the end box the remainder makes up (a sub-step is taken when it dominates); a
+    # thin end box (a point of initial states) is measured against the motion over the step
+    share = max(((b - a) / max(d - c, 1e-3 * (bh - bl), _TINY)
+                 for a, b, c, d, bl, bh in zip(rlo, rhi, *out, Blo, Bhi)), default=0.0)
     return out[0], out[1], share
 
 

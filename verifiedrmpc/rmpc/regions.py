@@ -61,6 +61,14 @@ def set_contains_box(spec, lo, hi):
     return status, None if status == "pass" else (detail.get("row"), detail.get("margin_lower_bound"))
 
 
+def _where(spec, worst):
+    """The worst violation of :func:`set_contains_box` as text, counting from 1."""
+    if worst is None or worst[0] is None:
+        return "by an unknown amount"
+    what = f"in x{worst[0] + 1}" if hasattr(spec, "lower") else f"in row {worst[0] + 1}"
+    return f"{what} by {worst[1]:.3g}" if isinstance(worst[1], (int, float)) else what
+
+
 def preimage_hull(model, Z, search, tol=1e-7, closed_form=False, budget=256):
     """Box enclosing ``{x ∈ search : T(x) ∈ Z}`` (T injective on ``search``), or ``None`` with the
     reason: ``(Box or None, detail)``.
@@ -123,15 +131,15 @@ def verify_z(model, Z, search, X_spec, closed_form=False, tol=1e-7):
     status, worst = set_contains_box(X_spec, list(omega.lower), list(omega.upper))
     if status == "pass":
         return {"status": "pass", "detail": "T^-1(Z) lies in X", "witness": None, "omega": omega}
-    coordinate = worst[0] if worst is not None else 0
+    coordinate = worst[0] if worst is not None and worst[0] is not None else 0
     witness = _witness_outside(model, Z, search, X_spec, coordinate) if hasattr(X_spec, "lower") else None
     if witness is not None:
         return {"status": "fail", "omega": omega, "witness": witness,
-                "detail": f"T^-1(Z) leaves X in x{coordinate + 1} by {worst[1]:.3g}: the preimage of the "
+                "detail": f"T^-1(Z) leaves X ({_where(X_spec, worst)}): the preimage of the "
                           f"point z = {[round(v, 6) for v in witness['z']]} of Z lies outside X"}
     return {"status": "inconclusive", "omega": omega, "witness": None,
-            "detail": f"the enclosure of T^-1(Z) exceeds X in coordinate {coordinate + 1} by "
-                      f"{worst[1] if worst else float('nan'):.3g}, but no point of Z was found whose preimage does"}
+            "detail": f"the enclosure of T^-1(Z) exceeds X ({_where(X_spec, worst)}), but no point of Z was "
+                      "found whose preimage does"}
 
 
 def image_hull(model, lo, hi, budget=256):
