@@ -1,7 +1,7 @@
 """Claim ``intersample``: the validated one-period tube from Ω under U lies in X (continuous-time
 constraint semantics); ``not_applicable`` under sample-time semantics, as the certificate states."""
 
-from verifiedrmpc.rmpc.regions import _where, set_contains_box
+from verifiedrmpc.rmpc.regions import violation_text, set_contains_box
 
 from .base import claim
 from .w_sound import audit
@@ -21,4 +21,4 @@ def check(ctx):
         return claim(ID, "pass", "rigorous", f"the validated tube from Ω under U over one period lies in X "
                                               f"(tube upper {[round(float(v), 4) for v in tube.upper]})")
     # an outer tube beyond X proves nothing about a true trajectory: inconclusive, with the amount
-    return claim(ID, "inconclusive", "rigorous", f"the validated tube from Ω is not inside X ({_where(ctx.plant.sets['X'], worst)})")
+    return claim(ID, "inconclusive", "rigorous", f"the validated tube from Ω is not inside X ({violation_text(ctx.plant.sets['X'], worst)})")

@@ -1,6 +1,6 @@
 """Claim ``x0_sound``: ``T(X0) ⊆ Z`` and ``X0 ⊆ X`` (outward-rounded enclosures, bisected)."""
 
-from verifiedrmpc.rmpc.regions import _where, set_contains_box, verify_x0
+from verifiedrmpc.rmpc.regions import violation_text, set_contains_box, verify_x0
 
 from ._regions import z_box
 from .base import claim
@@ -15,7 +15,7 @@ def check(ctx):
     box = (list(map(float, X0.lower)), list(map(float, X0.upper)))
     status, worst = set_contains_box(ctx.plant.sets["X"], *box)
     if status != "pass":
-        return claim(ID, status, "rigorous", f"X0 is not inside X ({_where(ctx.plant.sets['X'], worst)})")
+        return claim(ID, status, "rigorous", f"X0 is not inside X ({violation_text(ctx.plant.sets['X'], worst)})")
     res = verify_x0(ctx.model, box, z_box(ctx))
     return claim(ID, res["status"], "rigorous", res["detail"] + ("; X0 lies in X" if res["status"] == "pass" else ""),
                  res["witness"])

@@ -102,7 +102,7 @@ def _point(states, p):
     return {s.name: float(v) for s, v in zip(states, p)}
 
 
-def _where(states, p):
+def violation_text(states, p):
     return "(" + ", ".join(f"{s.name} = {float(v)!r}" for s, v in zip(states, p)) + ")"
 
 
@@ -477,7 +477,7 @@ def _singularity_witness(enc, states, matrix, decided, undecided, name):
     zero = _exact_singular_point(matrix, states, exact)
     if zero is not None:
         return {"kind": "zero", "points": [_point(states, zero)],
-                "detail": f"{quantity} = 0 exactly at {_where(states, zero)} (SymPy, exact rational coordinates)"}
+                "detail": f"{quantity} = 0 exactly at {violation_text(states, zero)} (SymPy, exact rational coordinates)"}
     signed = []                                         # (point, sign)
     if mids:
         P = np.array(mids)
@@ -508,8 +508,8 @@ def _singularity_witness(enc, states, matrix, decided, undecided, name):
             continue
         witness = {"kind": "sign_change", "points": [_point(states, p), _point(states, q)],
                    "signs": [sp, sq],
-                   "detail": f"{quantity} is {'positive' if sp > 0 else 'negative'} at {_where(states, p)} and "
-                             f"{'positive' if sq > 0 else 'negative'} at {_where(states, q)} (rigorous enclosures) "
+                   "detail": f"{quantity} is {'positive' if sp > 0 else 'negative'} at {violation_text(states, p)} and "
+                             f"{'positive' if sq > 0 else 'negative'} at {violation_text(states, q)} (rigorous enclosures) "
                              "and continuous on the box spanned by the two points, so it vanishes between them"}
         if m == 1:
             witness["values"] = [[float(plo[0][0]), float(phi[0][0])], [float(plo[1][0]), float(phi[1][0])]]
@@ -694,7 +694,7 @@ def inverse_branch_check(lin, box, backend="fast", budget=DEFAULT_BUDGET):
         return _result("inconclusive", f"the branch conditions of T^-1 cannot be enclosed: {exc}")
     if witness is not None:
         return _result("fail", f"T^-1 is not the right branch on the box: {witness['condition']} is violated at "
-                               f"{_where(lin.states, list(witness['points'][0].values()))}, where T^-1(T(x)) - x "
+                               f"{violation_text(lin.states, list(witness['points'][0].values()))}, where T^-1(T(x)) - x "
                                "has an enclosure excluding 0", witness)
     i = open_conds[0]
     return _result("inconclusive", f"{conds[i]} is not proven on the box: {_text(conds[i].expression, 40)} in "

@@ -42,7 +42,7 @@ from .design import linear_design
 from .exact import interval_map_outer
 from .plan import check_plan, feasible_plan
 from .serialize import jsonable, set_from_json
-from .regions import _where, displacement_bound, image_hull, set_contains_box, verify_x0, verify_z
+from .regions import violation_text, displacement_bound, image_hull, set_contains_box, verify_x0, verify_z
 from .tightening import box_rows, global_values, tightening_data
 from .tolerances import (AUDIT_BUDGET, AUDIT_GRID, AUDIT_TIME_PIECES, EPS_REL, MU_REL, PF_RADIUS_REL,
                          SCALE_BISECTIONS, SEARCH_AUDIT_BUDGET, SEARCH_AUDIT_TIME_PIECES,
@@ -468,7 +468,7 @@ def design(plant, backend="fast", progress=None, z=None):
     tube_status, tube_worst = set_contains_box(X_spec, *_box_lists(audit.tube))
     if semantics == "continuous":
         checks["intersample"] = _check(tube_status, "the one-period tube from Ω under U lies in X" if tube_status == "pass"
-                                       else f"the one-period tube from Ω leaves X ({_where(X_spec, tube_worst)})")
+                                       else f"the one-period tube from Ω leaves X ({violation_text(X_spec, tube_worst)})")
         if tube_status != "pass":
             refuse(checks["intersample"]["detail"])
     else:

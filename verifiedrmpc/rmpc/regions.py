@@ -25,7 +25,7 @@ from ..reach.inverse import _newton, inverse_box
 from ..reach.model import constant_enclosure
 from ..sets import Box, HPolytope
 
-__all__ = ["set_contains_box", "preimage_hull", "verify_z", "verify_x0", "displacement_bound",
+__all__ = ["set_contains_box", "violation_text", "preimage_hull", "verify_z", "verify_x0", "displacement_bound",
            "image_hull"]
 
 
@@ -61,7 +61,7 @@ def set_contains_box(spec, lo, hi):
     return status, None if status == "pass" else (detail.get("row"), detail.get("margin_lower_bound"))
 
 
-def _where(spec, worst):
+def violation_text(spec, worst):
     """The worst violation of :func:`set_contains_box` as text, counting from 1."""
     if worst is None or worst[0] is None:
         return "by an unknown amount"
@@ -135,10 +135,10 @@ def verify_z(model, Z, search, X_spec, closed_form=False, tol=1e-7):
     witness = _witness_outside(model, Z, search, X_spec, coordinate) if hasattr(X_spec, "lower") else None
     if witness is not None:
         return {"status": "fail", "omega": omega, "witness": witness,
-                "detail": f"T^-1(Z) leaves X ({_where(X_spec, worst)}): the preimage of the "
+                "detail": f"T^-1(Z) leaves X ({violation_text(X_spec, worst)}): the preimage of the "
                           f"point z = {[round(v, 6) for v in witness['z']]} of Z lies outside X"}
     return {"status": "inconclusive", "omega": omega, "witness": None,
-            "detail": f"the enclosure of T^-1(Z) exceeds X ({_where(X_spec, worst)}), but no point of Z was "
+            "detail": f"the enclosure of T^-1(Z) exceeds X ({violation_text(X_spec, worst)}), but no point of Z was "
                       "found whose preimage does"}
 
 
