@@ -118,7 +118,11 @@ def test_statistics_keys_and_totals(in_process):
                 "state_violations", "input_violations"):
         assert stats[key] == 0, key
     assert all(stats["checked"][claim] > 0 for claim in CLAIMS)
-    assert in_process.witnesses == {claim: None for claim in CLAIMS}
+    # no safety claim is refuted; a run this short may not reach the terminal set yet, so the
+    # stability witness is there exactly when a run did not enter it
+    safety = [c for c in CLAIMS if c != "stability"]
+    assert {c: in_process.witnesses[c] for c in safety} == {c: None for c in safety}
+    assert (in_process.witnesses["stability"] is None) == (stats["stability_violations"] == 0)
     assert in_process["qp_solves"] == stats["qp_solves"]
     # JSON-ready, floats read back to the same doubles
     block = in_process.to_json(summaries=True)
