@@ -71,7 +71,7 @@ def test_pontryagin_difference_is_exact_and_inverts_the_sum(seed, n):
     rng = np.random.default_rng(seed)
     P = random_polytope(rng, n)
     Q = _random_zonotope(rng, n).linear_map(0.2 * np.eye(n))
-    Vq = Q._sign_vertices()
+    Vq = Q.vertices()
     diff = P.pontryagin_difference(Q)
     np.testing.assert_allclose(diff.b, P.b - brute_support(Vq, P.A), rtol=0, atol=1e-12)
     assert np.all(diff.b <= P.b - brute_support(Vq, P.A) + 1e-15)    # rounded inward
@@ -163,7 +163,7 @@ def test_box_operations_are_exact():
 def test_conversions_round_trip():
     B = Box([-1, -0.5, 0], [1, 0.5, 2])
     D = _directions(np.random.default_rng(2), 3, 30)
-    for S in (B.to_hpolytope(), B.to_zonotope(), B.to_zonotope().to_hpolytope()):
+    for S in (HPolytope.from_box(B), Zonotope.from_box(B), Zonotope.from_box(B).to_hpolytope()):
         np.testing.assert_allclose(S.support(D), B.support(D), atol=1e-12)
 
 
@@ -206,7 +206,7 @@ def test_redundancy_removal_keeps_the_set():
 
 
 def test_chebyshev_ball_and_emptiness():
-    B = Box([0, 0], [2, 4]).to_hpolytope()
+    B = HPolytope.from_box(Box([0, 0], [2, 4]))
     c, r = B.chebyshev_ball()
     assert r == pytest.approx(1.0)
     assert B.verified_inner_radius(c) > 0.999
@@ -219,7 +219,7 @@ def test_unbounded_and_empty_sets_are_reported():
     half = HPolytope([[1.0, 0.0]], [1.0])
     assert half.support(np.array([-1.0, 0.0])) == np.inf
     assert not half.is_bounded()
-    with pytest.raises(SetError, match="empty or unbounded"):
+    with pytest.raises(SetError, match="found it unbounded"):
         half.vertices()
 
 
@@ -235,7 +235,7 @@ def test_duplicate_removal_never_changes_the_set():
 
 
 def test_affine_map_translates_the_image():
-    P = Box([-1, -1], [1, 1]).to_hpolytope()
+    P = HPolytope.from_box(Box([-1, -1], [1, 1]))
     M = np.array([[2.0, 0.0], [1.0, 1.0]])
     t = np.array([0.5, -1.0])
     Q = P.affine_map(M, t)

@@ -7,8 +7,18 @@ Every set type (:class:`~.box.Box`, :class:`~.zonotope.Zonotope`,
   direction ``(n,)`` or many ``(k, n)`` (float values, for constructions);
 * ``support_upper(d)`` / ``support_lower(d)``: rigorous bounds of the same (outward
   rounding; the values a certificate or a constraint tightening may rely on);
-* ``bounding_box()``, ``contains(point_or_set)``, ``to_hpolytope()``, ``linear_map(M)``,
-  ``minkowski_sum(other)``, ``vertices()``, ``volume()``.
+  ``support_upper_interval(d_lo, d_hi)``: a rigorous bound over a box of directions;
+* ``support_bounds_exact(a)``: rigorous bounds, as Fractions, for an exact rational direction
+  (exact values for boxes and zonotopes), and ``radius_about(x0)``: rigorous per-coordinate
+  distances from ``x0`` — what :mod:`.verify` needs to decide a containment;
+* ``bounding_box()``, ``bounding_box_outer()``, ``contains(point_or_set)`` (float),
+  ``contains_verified(point_or_set)`` (rigorous: pass | fail | inconclusive),
+  ``minkowski_sum(other)``, ``pontryagin_difference(other)``, ``intersect(other)``,
+  ``scale(factor)`` (``factor * S`` about the origin for every type), ``vertices()``,
+  ``volume()``, ``is_empty()``, ``is_bounded()``;
+* zonotopes and H-polytopes also ``linear_map(M)`` and ``to_hpolytope()``; boxes convert
+  upward through ``HPolytope.from_box`` / ``Zonotope.from_box`` (the types import each other
+  one way only, see :mod:`.conversions`).
 
 From these the generic operations follow: ``H ⊖ S`` needs only ``S.support_upper``.
 """

@@ -1,16 +1,27 @@
-"""Axis-aligned boxes ``{x : lower <= x <= upper}``."""
+"""Axis-aligned boxes ``{x : lower <= x <= upper}``: the lowest set type of the layer.
+
+A box imports no other set type.  Conversions go one way, from the lower type to the higher:
+``HPolytope.from_box(B)``, ``Zonotope.from_box(B)`` (or the generic
+:func:`~verifiedrmpc.sets.conversions.to_hpolytope` / ``to_zonotope``); the H-representation
+of a box is exact (:meth:`Box.halfspaces`).
+"""
+
+from fractions import Fraction
 
 import numpy as np
 
 from ..errors import DimensionError, SetError
-from . import rigor
+from . import exact, rigor
 from .base import ConvexSet, as_directions, as_vector, frozen
+from .lp import Frame
+from .verify import contains_rows
 
 __all__ = ["Box"]
 
 
 class Box(ConvexSet):
-    """The box ``[lower, upper]`` in ``R^n``; immutable.
+    """The box ``[lower, upper]`` in ``R^n``; immutable.  A box with ``lower == upper`` in some
+    coordinates is flat, not empty; ``lower > upper`` is refused.
 
     Support function (closed form): ``h(d) = sum_j max(d_j lower_j, d_j upper_j)``.
     """
@@ -20,7 +31,7 @@ class Box(ConvexSet):
         upper = as_vector(upper, "Box upper", lower.size)
         if np.any(lower > upper):
             i = int(np.argmax(lower > upper))
-            raise SetError(f"Box: lower[{i}] = {lower[i]} exceeds upper[{i}] = {upper[i]}")
+            raise SetError(f"Box: expected lower <= upper, found lower[{i}] = {lower[i]} exceeds upper[{i}] = {upper[i]}")
         self.lower = frozen(lower)
         self.upper = frozen(upper)
         self.dim = lower.size
@@ -30,11 +41,29 @@ class Box(ConvexSet):
 
     @property
     def center(self):
-        return 0.5 * (self.lower + self.upper)
+        """The float midpoint (rounded; see :meth:`center_radius_outer` for an enclosing pair)."""
+        return 0.5 * self.lower + 0.5 * self.upper
 
     @property
     def radius(self):
-        return 0.5 * (self.upper - self.lower)
+        """Float half-widths (rounded; see :meth:`center_radius_outer`)."""
+        return 0.5 * self.upper - 0.5 * self.lower
+
+    def center_radius_outer(self):
+        """A float centre ``c`` and radius ``r`` with ``[lower, upper] ⊆ [c - r, c + r]`` exactly."""
+        c = self.center
+        r = np.maximum(rigor.up(self.upper - c), rigor.up(c - self.lower))
+        return c, np.where(self.lower == self.upper, 0.0, np.maximum(r, 0.0))
+
+    def frame(self):
+        """The exact frame of the box (see :class:`.lp.Frame`)."""
+        c, r = self.center_radius_outer()
+        return Frame.of_box(c, r)
+
+    def halfspaces(self):
+        """The exact H-representation ``(A, b)``: rows ``e_j x <= upper_j``, ``-e_j x <= -lower_j``."""
+        n = self.dim
+        return np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([self.upper, -self.lower])
 
     # ------------------------------------------------------------------ support function
     def support(self, d):
@@ -58,70 +87,104 @@ class Box(ConvexSet):
 
     def support_exact(self, d):
         """The exact support value for one float direction, as a Fraction."""
-        from fractions import Fraction
+        return self.support_bounds_exact(exact.fractions_of(as_vector(d, "direction", self.dim)))[1]
+
+    def support_bounds_exact(self, a):
+        """``(h, h)``: the exact support value for a rational direction ``a`` (Fractions)."""
         total = Fraction(0)
-        for dj, lo, hi in zip(np.asarray(d, dtype=float), self.lower, self.upper):
-            dj = Fraction(float(dj))
-            total += max(dj * Fraction(float(lo)), dj * Fraction(float(hi)))
-        return total
+        for aj, lo, hi in zip(a, self.lower, self.upper):
+            if aj:
+                total += aj * Fraction(float(hi if aj > 0 else lo))
+        return total, total
+
+    def support_upper_interval(self, d_lo, d_hi):
+        """Rigorous upper bound of ``max h(d)`` over the directions ``d_lo <= d <= d_hi``."""
+        d_lo = np.atleast_2d(np.asarray(d_lo, dtype=float))
+        d_hi = np.atleast_2d(np.asarray(d_hi, dtype=float))
+        terms = np.maximum(np.maximum(rigor.mul_upper(d_lo, self.lower), rigor.mul_upper(d_lo, self.upper)),
+                           np.maximum(rigor.mul_upper(d_hi, self.lower), rigor.mul_upper(d_hi, self.upper)))
+        return rigor.sum_enclosure(terms, axis=1)[1]
+
+    def support_point(self, a):
+        """A point of the box attaining ``max a^T x`` (a: Fractions or floats)."""
+        return np.array([hi if aj > 0 else lo for aj, lo, hi in zip(a, self.lower, self.upper)])
+
+    def radius_about(self, x0):
+        """Rigorous ``r`` with ``|x_j - x0_j| <= r_j`` for every x in the box."""
+        x0 = as_vector(x0, "x0", self.dim)
+        return np.maximum(np.maximum(rigor.up(self.upper - x0), rigor.up(x0 - self.lower)), 0.0)
 
     # ------------------------------------------------------------------ conversions
-    def to_hpolytope(self):
-        from .hpolytope import HPolytope
-        n = self.dim
-        return HPolytope(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([self.upper, -self.lower]))
-
-    def to_zonotope(self):
-        """Exact: centre and ``diag(radius)``; the centre/radius are enclosed so that the
-        zonotope contains the box (a rounding of the midpoint is covered by widening)."""
-        from .zonotope import Zonotope
-        c = self.center
-        r = rigor.up(np.maximum(self.upper - c, c - self.lower))
-        return Zonotope(c, np.diag(r))
-
     def bounding_box(self):
         return self
 
-    # ------------------------------------------------------------------ operations
-    def linear_map(self, M):
-        return self.to_zonotope().linear_map(M)
+    def bounding_box_outer(self):
+        return self
 
+    # ------------------------------------------------------------------ operations
     def minkowski_sum(self, other):
+        """Box ⊕ Box with outward rounding (contains the exact sum); other sets do the sum."""
         self._check_dim(other, "Box.minkowski_sum")
         if isinstance(other, Box):
-            return Box(rigor.dn(self.lower + other.lower), rigor.up(self.upper + other.upper))
+            return Box(rigor.add_down(self.lower, other.lower), rigor.add_up(self.upper, other.upper))
         return other.minkowski_sum(self)
 
     def pontryagin_difference(self, other):
-        """``[lower - h(-e_j), upper - h(e_j)]`` per axis: exact for any subtrahend set."""
+        """``[lower + h_S(-e_j), upper - h_S(e_j)]`` per axis (exact for any subtrahend S), with
+        ``h_S`` bounded from above and the result rounded inward: the box returned lies in the
+        exact difference.  Where the rounded bounds cross (a result that is flat, or empty only
+        by rounding), the coordinate is decided in exact arithmetic for boxes and zonotopes."""
         self._check_dim(other, "Box.pontryagin_difference")
         n = self.dim
-        hp = other.support_upper(np.eye(n))
-        hm = other.support_upper(-np.eye(n))
-        lower = rigor.up(self.lower + hm)
-        upper = rigor.dn(self.upper - hp)
+        E = np.eye(n)
+        hp = np.asarray(other.support_upper(E), dtype=float)
+        hm = np.asarray(other.support_upper(-E), dtype=float)
+        if not (np.all(np.isfinite(hp)) and np.all(np.isfinite(hm))):
+            raise SetError("Box.pontryagin_difference: expected a bounded subtrahend, found an unbounded support value")
+        lower = rigor.add_up(self.lower, hm)
+        upper = rigor.sub_down(self.upper, hp)
+        for j in np.flatnonzero(lower > upper):
+            if not hasattr(other, "support_bounds_exact"):
+                continue
+            ej = [Fraction(int(i == j)) for i in range(n)]
+            lo_ex = Fraction(float(self.lower[j])) + other.support_bounds_exact([-v for v in ej])[1]
+            hi_ex = Fraction(float(self.upper[j])) - other.support_bounds_exact(ej)[1]
+            if lo_ex > hi_ex:
+                break
+            lower[j] = exact.fraction_up(lo_ex)
+            upper[j] = exact.fraction_down(hi_ex)
+            if lower[j] > upper[j]:
+                raise SetError(f"Box.pontryagin_difference: expected a float box inside the difference, found none: "
+                               f"coordinate {j} of the exact difference is an interval narrower than one ulp "
+                               "with no float inside")
         if np.any(lower > upper):
-            raise SetError("Box.pontryagin_difference: the result is empty")
+            j = int(np.argmax(lower > upper))
+            raise SetError(f"Box.pontryagin_difference: the result is empty (coordinate {j}: expected the subtrahend's "
+                           f"width {float(hp[j] + hm[j]):.6g} to be at most the box's "
+                           f"{float(self.upper[j] - self.lower[j]):.6g})")
         return Box(lower, upper)
 
     def intersect(self, other):
+        """Box ∩ Box (exact; disjoint boxes raise); other sets do the intersection."""
         if isinstance(other, Box):
             self._check_dim(other, "Box.intersect")
             lo = np.maximum(self.lower, other.lower)
             hi = np.minimum(self.upper, other.upper)
             if np.any(lo > hi):
-                raise SetError("Box.intersect: the boxes are disjoint")
+                raise SetError("Box.intersect: the boxes are disjoint (expected a nonempty intersection)")
             return Box(lo, hi)
-        return self.to_hpolytope().intersect(other)
+        return other.intersect(self)
 
     def cartesian_product(self, other):
+        """Box × Box is a box; with another set, an H-polytope (through ``other``'s own type)."""
         if isinstance(other, Box):
             return Box(np.concatenate([self.lower, other.lower]), np.concatenate([self.upper, other.upper]))
-        return self.to_hpolytope().cartesian_product(other)
+        H = other.to_hpolytope()
+        return type(H).from_box(self).cartesian_product(H)
 
     def contains(self, other, tol=0.0):
         """Float point (array) or set membership (sets via their support function); not a
-        certificate: see :meth:`HPolytope.contains_verified` on ``to_hpolytope()``."""
+        certificate: see :meth:`contains_verified`.  ``tol`` is absolute."""
         if isinstance(other, ConvexSet):
             self._check_dim(other, "Box.contains")
             n = self.dim
@@ -133,13 +196,24 @@ class Box(ConvexSet):
         inside = np.all((p >= self.lower - tol) & (p <= self.upper + tol), axis=-1)
         return bool(inside) if p.ndim == 1 else inside
 
+    def contains_verified(self, other):
+        """Rigorous containment ``other ⊆ self`` (a set or a point): ``(status, detail)`` with
+        status ``pass | fail | inconclusive`` (see :func:`.verify.contains_rows`)."""
+        A, b = self.halfspaces()
+        return contains_rows(A, b, None, other, self.dim, "Box.contains_verified")
+
     def is_empty(self):
         return False
 
+    def is_bounded(self):
+        return True
+
     def vertices(self):
+        """The ``2^n`` corners (distinct ones only, for a flat box)."""
         n = self.dim
         signs = np.array(np.meshgrid(*[[0, 1]] * n, indexing="ij")).reshape(n, -1).T
-        return np.where(signs == 1, self.upper, self.lower)
+        V = np.where(signs == 1, self.upper, self.lower)
+        return np.unique(V, axis=0) if np.any(self.lower == self.upper) else V
 
     def volume(self):
         return float(np.prod(self.upper - self.lower))
@@ -148,4 +222,9 @@ class Box(ConvexSet):
         return self.center, float(np.min(self.radius))
 
     def scale(self, factor):
-        return Box(self.center - factor * self.radius, self.center + factor * self.radius)
+        """``factor * B = {factor x : x in B}`` (about the origin, as for every set type; a
+        negative factor reflects), rounded outward so that it contains the exact scaled box."""
+        f = float(factor)
+        lo = np.minimum(rigor.mul_lower(f, self.lower), rigor.mul_lower(f, self.upper))
+        hi = np.maximum(rigor.mul_upper(f, self.lower), rigor.mul_upper(f, self.upper))
+        return Box(lo, hi)

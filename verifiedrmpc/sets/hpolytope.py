@@ -2,33 +2,43 @@
 
 Algorithm choices
 -----------------
+* Every float LP is solved in the polytope's frame (:func:`.lp.polyhedron_frame`: centre and
+  principal semi-axes, so that the set has extent about 1), and every float threshold is in
+  frame units (:mod:`.tolerances`): the same decisions at any scale or offset, for thin sets
+  too.  A flat set (lower-dimensional) is not empty; emptiness is LP infeasibility.
 * Support function: an LP (HiGHS) per direction; :meth:`HPolytope.support_upper` bounds it
-  rigorously from the dual (:func:`.lp.verified_max`).
-* Minkowski sum ``P ⊕ Q``: vertex enumeration.  The sum's vertices are among the pairwise
-  sums of vertices, so ``P ⊕ Q = hull(V_P + V_Q)``; for the low dimensions of this project
-  (n <= 6) vertex counts stay small and qhull gives the facets directly, whereas
-  lift-and-project would need a projection (Fourier-Motzkin or again vertex enumeration).
+  rigorously from the dual (:func:`.lp.verified_max`), about the frame's centre.
+* Minkowski sum ``P ⊕ Q``: the facet normals come from the hull of the pairwise sums of vertices
+  (a float construction; for the low dimensions of this project vertex counts stay small and
+  qhull gives the facets directly), the offsets are rigorous upper bounds
+  ``h_P(a) + h_Q(a)``, so the result contains the exact sum.
 * Pontryagin difference ``P ⊖ S = {A x <= b - h_S(A_i)}`` for any ``S`` with a support
-  function; exact, and computed with ``h_S`` bounded from above, so the result is never
-  larger than the exact difference.
-* Linear maps: ``M P = {A M^-1 y <= b}`` for a well-conditioned square ``M``; otherwise the
-  vertices are mapped and their hull taken inside its affine hull (equalities as ± rows),
-  which covers singular and non-square maps.
-* Vertices: SciPy's ``HalfspaceIntersection`` (qhull) from the Chebyshev centre.
+  function; exact, and computed with ``h_S`` bounded from above and rounded down, so the result
+  is never larger than the exact difference.
+* Linear maps: ``M P = {A M^-1 y <= b}`` for a well-conditioned square ``M`` (float inverse);
+  otherwise the vertices are mapped and their hull taken inside its affine hull (equalities as
+  ± rows), which covers singular and non-square maps.
+* Vertices: SciPy's ``HalfspaceIntersection`` (qhull) in the frame, from the Chebyshev centre;
+  a flat polytope's vertices are enumerated inside its affine hull.
 """
+
+from fractions import Fraction
 
 import numpy as np
 import scipy.linalg
 import scipy.spatial
 
-from ..errors import SetError
-from . import rigor
+from ..errors import DimensionError, SetError
+from . import exact, rigor
 from .base import ConvexSet, as_directions, as_matrix, as_vector, frozen
-from .lp import lp_max, verified_max, verified_radius
-from .tolerances import (CONTAINMENT, COPLANAR, DUPLICATE_ROW, EMPTY_RADIUS, MEMBERSHIP, RANK,
-                         REDUNDANCY)
+from .box import Box
+from .lp import (Frame, chebyshev_lp, dual_bound_exact, lp_max, polyhedron_frame, verified_feasible_point,
+                 verified_max, verified_radius)
+from .tolerances import (CONTAINMENT, DUPLICATE_ROW, FLAT, LINEAR_MAP_CONDITION, MEMBERSHIP, RANK, REDUNDANCY,
+                         REDUNDANCY_RELAXATION, VERTEX_MERGE)
+from .verify import contains_rows
 
-__all__ = ["HPolytope"]
+__all__ = ["HPolytope", "convex_hull_vertices"]
 
 
 class HPolytope(ConvexSet):
@@ -40,8 +50,19 @@ class HPolytope(ConvexSet):
         self.A = frozen(A)
         self.b = frozen(b)
         self.dim = A.shape[1]
+        self._frame = None
         self._radius = None
+        self._center_radius = None
         self._vertices = None
+        self._cheb = None
+        self._bbox = None
+
+    @classmethod
+    def _with_frame(cls, A, b, frame):
+        """An H-polytope whose frame is already known (exact conversions, hulls of points)."""
+        P = cls(A, b)
+        P._frame = frame
+        return P
 
     def __repr__(self):
         return f"HPolytope(dim={self.dim}, rows={self.A.shape[0]})"
@@ -52,43 +73,95 @@ class HPolytope(ConvexSet):
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def from_box(cls, lower, upper):
-        from .box import Box
-        return Box(lower, upper).to_hpolytope()
+    def from_box(cls, box):
+        """The exact H-representation of a :class:`Box` (or of ``Box(lower, upper)``)."""
+        if not isinstance(box, Box):
+            raise SetError(f"HPolytope.from_box: expected a Box, got {type(box).__name__}")
+        A, b = box.halfspaces()
+        return cls._with_frame(A, b, box.frame())
 
     @classmethod
     def from_vertices(cls, V):
-        """The convex hull of points (rows of V), full-dimensional or not."""
+        """A polytope containing the points (rows of V): their convex hull, full-dimensional or not.
+
+        The hull is computed by qhull in the principal frame of the points (centred, scaled by
+        the singular values of the thin SVD, so memory is linear in the number of points), inside
+        their affine hull (singular values below :data:`.tolerances.RANK` times the largest
+        count as zero; those directions become pairs of equality rows).  Each offset is a
+        rigorous upper bound of ``max_v a . v`` over the given points, so every point lies in
+        the result exactly; near-duplicate facets of the triangulated hull are merged.
+        """
         V = as_matrix(V, "vertices")
-        n = V.shape[1]
-        mean = V.mean(axis=0)
-        X = V - mean
-        scale = max(1.0, float(np.abs(V).max()))
-        if V.shape[0] == 1 or np.abs(X).max() <= RANK * scale:
-            return cls(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([V[0], -V[0]]))
-        _, s, Vt = np.linalg.svd(X, full_matrices=True)
-        r = int(np.sum(s > RANK * max(s[0], scale)))
-        basis, null = Vt[:r].T, Vt[r:].T
-        Y = X @ basis
+        N, n = V.shape
+        if N == 0:
+            raise SetError("from_vertices: expected at least one point, got none")
+        if np.all(V == V[0]):
+            return cls._with_frame(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([V[0], -V[0]]),
+                                   Frame.of_box(V[0], np.zeros(n)))
+        mid, basis, null, ymid, half, Ys = _principal_frame(V)
+        r = basis.shape[1]
         if r == 1:
-            lo, hi = Y[:, 0].min(), Y[:, 0].max()
-            Ar, br = np.array([[1.0], [-1.0]]), np.array([hi, -lo])
+            normals_y = np.array([[1.0], [-1.0]])
         else:
-            hull = scipy.spatial.ConvexHull(Y)
-            Ar, br = hull.equations[:, :-1], -hull.equations[:, -1]
-        A = Ar @ basis.T
-        b = br + A @ mean
+            try:
+                hull = scipy.spatial.ConvexHull(Ys)
+            except scipy.spatial.QhullError as exc:
+                raise SetError(f"from_vertices: qhull could not form the hull of {N} points in dimension {r}: "
+                               f"{str(exc).splitlines()[0]}") from None
+            normals_y = _merge_rows(hull.equations[:, :-1], -hull.equations[:, -1])
+        # x = mid + basis (ymid + half * ys), so a_y . ys = (basis (a_y / half)) . x + const
+        normals = (normals_y / half) @ basis.T
         if null.shape[1]:
-            A = np.vstack([A, null.T, -null.T])
-            b = np.concatenate([b, null.T @ mean, -(null.T @ mean)])
-        return cls(A, b).merge_near_duplicates()
+            normals = np.vstack([normals, null.T, -null.T])
+        normals /= rigor.row_norms(normals)[:, None]
+        offsets = np.max(rigor.matvec_enclosure(V, normals.T)[1], axis=0)
+        axes = basis * half
+        flat_axes = null * float(half.max())
+        frame = Frame("bounded", mid + basis @ ymid, np.hstack([axes, flat_axes]), float(half.max()),
+                      np.concatenate([np.zeros(r, dtype=bool), np.ones(n - r, dtype=bool)]))
+        return cls._with_frame(normals, offsets, frame)
+
+    # ------------------------------------------------------------------ frame and scale
+    def frame(self):
+        """The :class:`.lp.Frame` of the polytope (centre, principal semi-axes, status), cached."""
+        if self._frame is None:
+            self._frame = polyhedron_frame(self.A, self.b)
+        return self._frame
+
+    def _bounded_frame(self, what):
+        F = self.frame()
+        if F.status == "empty":
+            raise SetError(f"{what}: expected a nonempty polytope, found it empty (its LP is infeasible)")
+        if F.status == "unbounded":
+            d = np.asarray(F.direction, dtype=float)
+            raise SetError(f"{what}: expected a bounded polytope, found it unbounded "
+                           f"(unbounded in direction {np.round(d / np.abs(d).max(), 6).tolist()})")
+        return F
+
+    def _frame_rows(self, F):
+        """Rows in frame coordinates: ``M y <= r`` with unit rows (zero rows dropped)."""
+        M = self.A @ F.axes
+        r = self.b - self.A @ F.center
+        norms = rigor.row_norms(M)
+        keep = norms > 0
+        return M[keep] / norms[keep, None], r[keep] / norms[keep], keep
+
+    def _row_scale(self):
+        """Per row, ``||A_i|| * extent``: the scale of ``A_i x - b_i`` on the set."""
+        F = self.frame()
+        return rigor.row_norms(self.A) * F.extent
 
     # ------------------------------------------------------------------ support function
     def support(self, d):
+        """Float support values (LP in the frame); ``inf`` where unbounded, ``-inf`` if empty."""
         D, single = as_directions(d, self.dim)
+        F = self.frame()
         out = np.empty(D.shape[0])
         for i, direction in enumerate(D):
-            res = lp_max(direction, self.A, self.b)
+            if F.status == "empty":
+                out[i] = -np.inf
+                continue
+            res = lp_max(direction, self.A, self.b, frame=F)
             if res.status == "unbounded":
                 out[i] = np.inf
             elif res.status == "infeasible":
@@ -102,15 +175,34 @@ class HPolytope(ConvexSet):
     def verified_radius(self):
         """Rigorous ``R`` with ``||x||_inf <= R`` on the polytope (``inf`` if none found)."""
         if self._radius is None:
-            self._radius = verified_radius(self.A, self.b)
+            F = self.frame()
+            self._radius = verified_radius(self.A, self.b, frame=F) if F.status == "bounded" else np.inf
         return self._radius
+
+    def _verified_center_radius(self):
+        """``(x0, R0)``: the frame's centre and a rigorous ``||x - x0||_inf <= R0``."""
+        if self._center_radius is None:
+            F = self.frame()
+            if F.status != "bounded":
+                self._center_radius = (np.zeros(self.dim), np.inf)
+            else:
+                self._center_radius = (F.center, verified_radius(self.A, self.b, center=F.center, frame=F))
+        return self._center_radius
+
+    def _interior(self):
+        c, r = self.chebyshev_ball()
+        return c if c is not None and np.isfinite(r) and r > 0 else None
+
+    def _verified(self, direction):
+        F = self.frame()
+        x0, R0 = self._verified_center_radius()
+        return verified_max(direction, self.A, self.b, R0, center=x0,
+                            frame=F if F.status == "bounded" else None, interior=self._interior())
 
     def support_upper(self, d):
         """Rigorous upper bounds of the support function (``inf`` where none is found)."""
         D, single = as_directions(d, self.dim)
-        R = self.verified_radius()
-        out = np.array([min(verified_max(direction, self.A, self.b, R).upper, self._row_bound(direction))
-                        for direction in D])
+        out = np.array([min(self._verified(direction).upper, self._row_bound(direction)) for direction in D])
         return float(out[0]) if single else out
 
     def _row_bound(self, direction):
@@ -119,33 +211,82 @@ class HPolytope(ConvexSet):
         return float(self.b[same].min()) if np.any(same) else np.inf
 
     def support_lower(self, d):
-        """Rigorous lower bounds of the support function, from verified feasible LP points."""
+        """Rigorous lower bounds of the support function, from exactly feasible LP points."""
         D, single = as_directions(d, self.dim)
-        R = self.verified_radius()
-        out = np.array([verified_max(direction, self.A, self.b, R).lower for direction in D])
+        out = np.array([self._verified(direction).lower for direction in D])
         return float(out[0]) if single else out
+
+    def support_bounds_exact(self, a):
+        """Rigorous ``(lo, hi)`` (Fractions, or None) of ``h(a)`` for a rational direction ``a``:
+        the LP in the float direction nearest ``a``, its dual bound evaluated exactly for ``a``
+        itself, and ``a . p`` exactly at an exactly feasible point ``p``."""
+        af = np.array([float(v) for v in a])
+        bound = self._verified(af)
+        if bound.dual is None:
+            return None, None
+        x0, R0 = self._verified_center_radius()
+        hi = dual_bound_exact(a, self.A, self.b, bound.dual, R0, x0)
+        same = np.all(self.A == af, axis=1)
+        if np.any(same) and all(Fraction(float(v)) == q for v, q in zip(af, a)):
+            row = Fraction(float(self.b[same].min()))
+            hi = row if hi is None else min(hi, row)
+        lo = None if bound.point is None else exact.exact_dot(a, bound.point)
+        return lo, hi
+
+    def support_point(self, a):
+        """An exactly feasible point nearly attaining ``max a^T x`` (None if none is found)."""
+        return self._verified(np.array([float(v) for v in a])).point
+
+    def support_upper_interval(self, d_lo, d_hi):
+        """Rigorous upper bound of ``max h(d)`` over ``d_lo <= d <= d_hi`` (rows of directions):
+        ``h(d) <= h(d_mid) + sum_j |d_j - d_mid_j| max_x |x_j|``."""
+        d_lo = np.atleast_2d(np.asarray(d_lo, dtype=float))
+        d_hi = np.atleast_2d(np.asarray(d_hi, dtype=float))
+        mid, rad = rigor.midpoint_radius(d_lo, d_hi)
+        h = np.asarray(self.support_upper(mid), dtype=float).reshape(-1)
+        if np.any(rad > 0):
+            B = self.bounding_box_outer()
+            xabs = np.maximum(np.abs(B.lower), np.abs(B.upper))
+            h = rigor.up(h + rigor.matvec_enclosure(rad, xabs)[1])
+        return h
+
+    def radius_about(self, x0):
+        """Rigorous ``r`` with ``|x_j - x0_j| <= r_j`` on the polytope (``inf`` if unbounded)."""
+        try:
+            B = self.bounding_box_outer()
+        except SetError:
+            return np.full(self.dim, np.inf)
+        return B.radius_about(x0)
 
     # ------------------------------------------------------------------ operations
     def minkowski_sum(self, other):
-        """``P ⊕ Q`` by vertex enumeration (module docstring); Q any set with vertices."""
+        """``P ⊕ Q`` (module docstring): float hull normals, rigorous offsets ``h_P + h_Q``, so the
+        result contains the exact sum.  Q: any set with vertices and a support function."""
         self._check_dim(other, "HPolytope.minkowski_sum")
         Vp = self.vertices()
         Vq = other.vertices()
         sums = (Vp[:, None, :] + Vq[None, :, :]).reshape(-1, self.dim)
-        return HPolytope.from_vertices(sums)
+        hull = HPolytope.from_vertices(sums)
+        with np.errstate(over="ignore", invalid="ignore"):
+            b = rigor.up(np.asarray(self.support_upper(hull.A)) + np.asarray(other.support_upper(hull.A)))
+        if not np.all(np.isfinite(b)):
+            raise SetError("HPolytope.minkowski_sum: expected verified support bounds of both operands, "
+                           "found none for some facet normal (an operand is unbounded or ill-conditioned)")
+        return HPolytope._with_frame(hull.A, b, hull.frame())
 
     def pontryagin_difference(self, other):
-        """``{x : x + s in P for all s in S} = {A x <= b - h_S(A_i)}`` with ``h_S`` rounded up."""
+        """``{x : x + s in P for all s in S} = {A x <= b - h_S(A_i)}`` with ``h_S`` rounded up (the
+        result lies in the exact difference)."""
         self._check_dim(other, "HPolytope.pontryagin_difference")
         h = np.asarray(other.support_upper(self.A), dtype=float)
         if not np.all(np.isfinite(h)):
-            raise SetError("pontryagin_difference: the subtrahend's support function is not bounded")
-        return HPolytope(self.A, rigor.dn(self.b - h))
+            raise SetError("pontryagin_difference: expected a bounded subtrahend, found an unbounded support value")
+        return HPolytope(self.A, rigor.sub_down(self.b, h))
 
     def linear_map(self, M):
-        """Image ``{M x : x in P}`` (module docstring for the method)."""
+        """Image ``{M x : x in P}`` (module docstring for the method); a float construction."""
         M = as_matrix(M, "linear_map matrix", cols=self.dim)
-        if M.shape[0] == self.dim and np.linalg.cond(M) < 1e8:
+        if M.shape[0] == self.dim and np.linalg.cond(M) < LINEAR_MAP_CONDITION:
             return HPolytope(self.A @ np.linalg.inv(M), self.b)
         return HPolytope.from_vertices(self.vertices() @ M.T)
 
@@ -155,36 +296,46 @@ class HPolytope(ConvexSet):
         return HPolytope(image.A, image.b + image.A @ t)
 
     def intersect(self, other):
-        other_h = other if isinstance(other, HPolytope) else other.to_hpolytope()
+        """``P ∩ Q``: the rows of both (Q a box: exact; a zonotope: its outer H-representation)."""
+        other_h = other if isinstance(other, HPolytope) else (
+            HPolytope.from_box(other) if isinstance(other, Box) else other.to_hpolytope())
         self._check_dim(other_h, "HPolytope.intersect")
         return HPolytope(np.vstack([self.A, other_h.A]), np.concatenate([self.b, other_h.b])).remove_duplicates()
 
     def cartesian_product(self, other):
-        other_h = other if isinstance(other, HPolytope) else other.to_hpolytope()
+        other_h = other if isinstance(other, HPolytope) else (
+            HPolytope.from_box(other) if isinstance(other, Box) else other.to_hpolytope())
         return HPolytope(scipy.linalg.block_diag(self.A, other_h.A), np.concatenate([self.b, other_h.b]))
 
     def to_hpolytope(self):
         return self
 
+    def to_hpolytope_inner(self, margin=0.0):
+        """The polytope itself (its rows are exact); ``margin`` is accepted for a uniform interface."""
+        return self
+
     # ------------------------------------------------------------------ queries
     def chebyshev_ball(self):
-        """Centre and radius of the largest inscribed Euclidean ball (float LP).
+        """Centre and radius of the largest inscribed Euclidean ball (float LP in the frame).
 
-        Returns ``(None, -inf)`` for an empty polytope and ``(point, inf)`` for an unbounded one.
+        Returns ``(None, -inf)`` for an empty polytope and ``(point, inf)`` for an unbounded one;
+        a flat polytope has radius 0 (or a tiny float radius) and a centre in it.
         """
-        norms = np.linalg.norm(self.A, axis=1)
-        A = np.hstack([self.A, norms[:, None]])
-        c = np.zeros(self.dim + 1)
-        c[-1] = 1.0
-        bounds = [(None, None)] * self.dim + [(0.0, None)]
-        res = lp_max(c, A, self.b, bounds=bounds)
-        if res.status == "infeasible":
-            return None, -np.inf
-        if res.status == "unbounded":
-            return None, np.inf
-        if res.status != "optimal":
-            raise SetError(f"Chebyshev ball LP failed: {res.message}")
-        return res.x[:-1], float(res.x[-1])
+        if self._cheb is None:
+            F = self.frame()
+            if F.status == "empty":
+                self._cheb = (None, -np.inf)
+            else:
+                status, z, rho = chebyshev_lp(self.A, self.b, F)
+                if status == "infeasible":
+                    self._cheb = (None, -np.inf)
+                elif status == "unbounded":
+                    self._cheb = (F.center, np.inf)
+                elif status != "optimal":
+                    raise SetError("Chebyshev ball LP failed")
+                else:
+                    self._cheb = (z, rho)
+        return self._cheb
 
     def verified_inner_radius(self, center):
         """Rigorous lower bound of the radius of the largest ball about ``center`` inside P
@@ -196,17 +347,20 @@ class HPolytope(ConvexSet):
         den_hi = rigor.up(np.sqrt(sq_hi))
         sq_lo = np.maximum(rigor.sum_enclosure(rigor.mul_lower(np.abs(self.A), np.abs(self.A)), axis=1)[0], 0.0)
         den_lo = rigor.dn(np.sqrt(sq_lo))
-        with np.errstate(divide="ignore"):
-            r = np.where(num >= 0, rigor.dn(num / den_hi), rigor.dn(num / np.maximum(den_lo, 1e-300)))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            r = np.where(num >= 0, rigor.dn(num / den_hi),
+                         np.where(den_lo > 0, rigor.dn(num / den_lo), -np.inf))
+        r = np.where((den_hi == 0) & (num >= 0), np.inf, r)       # a zero row 0 <= b with b >= 0
         return float(np.min(r))
 
     def is_empty(self):
-        """Float decision: the Chebyshev radius is below ``EMPTY_RADIUS`` (flat sets count as empty)."""
-        _, r = self.chebyshev_ball()
-        return not r > EMPTY_RADIUS
+        """Float decision: the polytope's LP is infeasible at the resolution of its frame
+        (:data:`.tolerances.LP_FEASIBILITY` of its own extent).  A flat set is not empty."""
+        return self.frame().status == "empty"
 
     def is_bounded(self):
-        return np.isfinite(self.verified_radius())
+        """Float decision (the frame's LPs are bounded); :meth:`verified_radius` is the rigorous one."""
+        return self.frame().status == "bounded"
 
     def remove_duplicates(self):
         """Drop rows whose coefficients equal another row's exactly, keeping the smallest
@@ -217,46 +371,64 @@ class HPolytope(ConvexSet):
             if key not in keep or self.b[i] < self.b[keep[key]]:
                 keep[key] = i
         idx = np.array(sorted(keep.values()), dtype=int)
-        return HPolytope(self.A[idx], self.b[idx])
+        P = HPolytope(self.A[idx], self.b[idx])
+        P._frame = self._frame
+        return P
 
     def merge_near_duplicates(self):
-        """Merge rows that agree after normalization to ``DUPLICATE_ROW`` (keeping the first).
+        """Merge rows whose unit normals differ by at most :data:`.tolerances.DUPLICATE_ROW` and
+        whose offsets, in the frame of the polytope (relative to its extent about its centre),
+        differ by at most the same; each group keeps its loosest row.
 
         A float simplification for hulls computed by qhull, whose triangulated facets repeat
-        with rounding differences; it may change the set by about that tolerance, so it is
-        used only where the set is a float construction or every row is an outer bound.
+        with rounding differences: the result contains the original set and exceeds it by about
+        the tolerance times the extent, so it is used only where the set is a float construction
+        or every row is an outer bound.
         """
-        norms = np.linalg.norm(self.A, axis=1)
+        norms = rigor.row_norms(self.A)
         keep = norms > 0
+        if not np.any(keep):
+            return self
+        F = self.frame()
         A = self.A[keep] / norms[keep, None]
-        b = self.b[keep] / norms[keep]
-        key = np.round(np.hstack([A, b[:, None]]) / DUPLICATE_ROW ** 0.5) if A.size else A
-        _, idx = np.unique(key, axis=0, return_index=True)
-        idx = np.sort(idx)
-        return HPolytope(self.A[keep][idx], self.b[keep][idx])
+        off = (self.b[keep] - self.A[keep] @ F.center) / (norms[keep] * F.extent)
+        idx = _merge_indices(A, off)
+        P = HPolytope(self.A[keep][idx], self.b[keep][idx])
+        P._frame = self._frame
+        return P
 
     def remove_redundancy(self):
-        """Drop rows implied by the others (an LP each, float decision with ``REDUNDANCY``).
+        """Drop rows implied by the others (an LP each, in the frame of the polytope).
 
-        A construction step: a row that is redundant only up to the tolerance may go, which
-        can enlarge the set by that much; certificates are checked on the resulting set.
+        Row i is redundant when ``max A_i x`` over the other rows and the relaxed row i
+        (``b_i + REDUNDANCY_RELAXATION`` in frame units, which keeps the LP bounded) is at most
+        ``b_i - REDUNDANCY`` (frame units: relative to the set's extent).  A row that is
+        redundant by less than the tolerance is kept, so the result is the same set up to the
+        accuracy of the float LP (a construction step: certificates are checked on the resulting
+        set).  An empty polytope is returned as it is.
         """
         P = self.remove_duplicates()
-        A, b = P.A.copy(), P.b.copy()
-        keep = np.ones(A.shape[0], dtype=bool)
-        scale = 1.0 + np.abs(b).max() if b.size else 1.0
-        for i in range(A.shape[0]):
+        F = P.frame()
+        if F.status == "empty" or P.n_constraints == 0:
+            return P
+        M, r, nonzero = P._frame_rows(F)
+        rows = np.flatnonzero(nonzero)
+        keep = np.ones(M.shape[0], dtype=bool)
+        for i in range(M.shape[0]):
             keep[i] = False
-            rows = np.flatnonzero(keep)
-            A_i = np.vstack([A[rows], A[i]])
-            b_i = np.concatenate([b[rows], [b[i] + 1.0]])
-            res = lp_max(A[i], A_i, b_i)
-            if not (res.status == "optimal" and res.value <= b[i] + REDUNDANCY * scale):
+            others = np.flatnonzero(keep)
+            A_i = np.vstack([M[others], M[i]])
+            b_i = np.concatenate([r[others], [r[i] + REDUNDANCY_RELAXATION]])
+            res = lp_max(M[i], A_i, b_i)
+            if not (res.status == "optimal" and res.value <= r[i] - REDUNDANCY):
                 keep[i] = True
-        return HPolytope(A[keep], b[keep])
+        Q = HPolytope(P.A[rows[keep]], P.b[rows[keep]])
+        Q._frame = P._frame
+        return Q
 
     def contains(self, other, tol=None):
-        """Float membership of points / containment of sets (support function per facet).
+        """Float membership of points / containment of sets (support function per facet), with a
+        slack of ``tol * ||A_i|| * extent`` per row (relative to the set's extent).
 
         Not a certificate: see :meth:`contains_verified`.
         """
@@ -264,96 +436,182 @@ class HPolytope(ConvexSet):
             self._check_dim(other, "HPolytope.contains")
             tol = CONTAINMENT if tol is None else tol
             h = np.asarray(other.support(self.A), dtype=float)
-            return bool(np.all(h <= self.b + tol * (1.0 + np.abs(self.b))))
+            slack = tol * self._row_scale() if tol else 0.0
+            return bool(np.all(h <= self.b + slack))
         tol = MEMBERSHIP if tol is None else tol
         p = np.asarray(other, dtype=float)
-        inside = np.all(p @ self.A.T <= self.b + tol * (1.0 + np.abs(self.b)), axis=-1)
+        if p.shape[-1] != self.dim:
+            raise DimensionError(f"HPolytope.contains: expected points of dimension {self.dim}, got {p.shape}")
+        slack = tol * self._row_scale() if tol else 0.0
+        inside = np.all(p @ self.A.T <= self.b + slack, axis=-1)
         return bool(inside) if p.ndim == 1 else inside
 
     def contains_verified(self, other):
-        """Rigorous containment ``other ⊆ self``: ``"pass"``, ``"fail"`` or ``"inconclusive"``.
+        """Rigorous containment ``other ⊆ self`` (a set or a point): ``"pass"``, ``"fail"`` or
+        ``"inconclusive"``, with a detail dict (:func:`.verify.contains_rows`).
 
-        Pass when a rigorous upper bound of ``h_other(A_i)`` is at most ``b_i`` for every row;
-        fail when a verified point of ``other`` violates a row; inconclusive otherwise.  For
-        boxes and zonotopes, rows the bounds leave open are decided in exact rational
-        arithmetic.  Returns ``(status, detail)`` with ``detail`` the worst row's margin.
+        Pass when a rigorous upper bound of ``h_other(A_i)`` is at most ``b_i`` for every row
+        (float-rigorous first, then exact rational arithmetic for the rows it leaves open); fail
+        when a rigorous lower bound exceeds ``b_i`` (with a witness point of ``other``).
         """
-        self._check_dim(other, "HPolytope.contains_verified")
-        upper = np.asarray(other.support_upper(self.A), dtype=float)
-        margin = self.b - upper
-        if hasattr(other, "support_exact"):
-            from fractions import Fraction
-            for i in np.flatnonzero(upper > self.b):
-                exact = other.support_exact(self.A[i])
-                if exact <= Fraction(float(self.b[i])):
-                    upper[i] = self.b[i]
-                    margin[i] = 0.0
-        if np.all(upper <= self.b):
-            return "pass", {"min_margin_lower_bound": float(np.min(margin))}
-        lower = _verified_lower_support(other, self.A)
-        bad = lower > self.b
-        if np.any(bad):
-            i = int(np.argmax(lower - self.b))
-            return "fail", {"row": i, "violation_lower_bound": float(lower[i] - self.b[i])}
-        i = int(np.argmin(margin))
-        return "inconclusive", {"row": i, "margin_lower_bound": float(margin[i])}
+        return contains_rows(self.A, self.b, None, other, self.dim, "HPolytope.contains_verified")
 
     def vertices(self):
-        """Vertices (rows), by qhull's halfspace intersection from the Chebyshev centre."""
+        """Vertices (rows): qhull's halfspace intersection in the frame of the polytope; a flat
+        polytope's vertices inside its affine hull (module docstring).  Points closer than
+        :data:`.tolerances.VERTEX_MERGE` in frame units (relative to the set's extent) are one."""
         if self._vertices is not None:
             return self._vertices
-        center, r = self.chebyshev_ball()
-        if center is None or not np.isfinite(r):
-            raise SetError("vertices: the polytope is empty or unbounded")
-        if r <= EMPTY_RADIUS:
-            raise SetError(f"vertices: the polytope is flat or empty (Chebyshev radius {r:.3g})")
-        if self.dim == 1:
-            a = self.A[:, 0]
-            hi = np.min(self.b[a > 0] / a[a > 0])
-            lo = np.max(self.b[a < 0] / a[a < 0])
-            V = np.array([[lo], [hi]])
+        F = self._bounded_frame("vertices")
+        M, r, _ = self._frame_rows(F)
+        J = np.flatnonzero(~F.flat)
+        k = J.size
+        if k == 0:
+            V = F.center[None, :]
         else:
-            hs = scipy.spatial.HalfspaceIntersection(np.hstack([self.A, -self.b[:, None]]), center)
-            V = _unique_points(hs.intersections)
-        self._vertices = frozen(V)
+            MJ = M[:, J]
+            nJ = rigor.row_norms(MJ)
+            use = nJ > FLAT                    # rows with a normal inside the flat directions define the hull
+            MJ, rJ = MJ[use] / nJ[use, None], r[use] / nJ[use]
+            if k == 1:
+                a = MJ[:, 0]
+                hi = np.min(rJ[a > 0] / a[a > 0]) if np.any(a > 0) else np.inf
+                lo = np.max(rJ[a < 0] / a[a < 0]) if np.any(a < 0) else -np.inf
+                if not (np.isfinite(hi) and np.isfinite(lo)):
+                    raise SetError("vertices: expected a bounded polytope, found it unbounded inside its affine hull")
+                Y = np.array([[min(lo, hi)], [max(lo, hi)]])
+            else:
+                status, z, rho = chebyshev_lp(MJ, rJ)
+                if status != "optimal" or not rho > 0:
+                    raise SetError(f"vertices: no interior point inside the affine hull (LP {status}, radius {rho:.3g})")
+                try:
+                    hs = scipy.spatial.HalfspaceIntersection(np.hstack([MJ, -rJ[:, None]]), z)
+                except scipy.spatial.QhullError as exc:
+                    raise SetError(f"vertices: qhull failed in the frame of the polytope: {str(exc).splitlines()[0]}") from None
+                Y = hs.intersections
+                if not np.all(np.isfinite(Y)):
+                    raise SetError("vertices: expected a bounded polytope, found it unbounded (qhull returned a point at infinity)")
+            Y = Y[_cluster(Y, VERTEX_MERGE)]
+            V = F.center + Y @ F.axes[:, J].T
+        self._vertices = frozen(np.asarray(V, dtype=float))
         return self._vertices
 
     def volume(self):
+        """Volume (0 for a flat polytope), from the hull of the vertices in the frame."""
+        F = self._bounded_frame("volume")
+        if F.rank < self.dim:
+            return 0.0
         V = self.vertices()
+        Y = np.linalg.solve(F.axes, (V - F.center).T).T
+        det = abs(float(np.linalg.det(F.axes)))
         if self.dim == 1:
-            return float(V.max() - V.min())
-        return float(scipy.spatial.ConvexHull(V).volume)
+            return float((Y.max() - Y.min()) * det)
+        return float(scipy.spatial.ConvexHull(Y).volume * det)
 
     def bounding_box(self):
-        """Float bounding box (2n LPs).  See :meth:`bounding_box_outer` for a rigorous one."""
-        return self._box_from(self.support, "bounding_box: the polytope is unbounded or empty")
+        """Float bounding box (2n LPs in the frame).  See :meth:`bounding_box_outer` for a rigorous one."""
+        self._bounded_frame("bounding_box")
+        n = self.dim
+        hi = self.support(np.eye(n))
+        lo = -self.support(-np.eye(n))
+        return Box(np.minimum(lo, hi), np.maximum(lo, hi))
 
     def bounding_box_outer(self):
-        """A box that contains the polytope, from verified LP bounds."""
-        return self._box_from(self.support_upper,
-                              "bounding_box_outer: no verified bound (unbounded, empty, or ill-conditioned)")
-
-    def _box_from(self, support, message):
-        from .box import Box
-        n = self.dim
-        hi = support(np.eye(n))
-        lo = -support(-np.eye(n))
-        if not (np.all(np.isfinite(hi)) and np.all(np.isfinite(lo))):
-            raise SetError(message)
-        return Box(lo, hi)
+        """A box that contains the polytope, from verified LP bounds (cached)."""
+        if self._bbox is None:
+            self._bounded_frame("bounding_box_outer")
+            n = self.dim
+            hi = self.support_upper(np.eye(n))
+            lo = -self.support_upper(-np.eye(n))
+            if not (np.all(np.isfinite(hi)) and np.all(np.isfinite(lo))):
+                raise SetError("bounding_box_outer: expected verified bounds, found none (ill-conditioned LP)")
+            self._bbox = Box(lo, hi)
+        return self._bbox
 
     def scale(self, factor):
-        """``factor * P`` (about the origin)."""
-        return HPolytope(self.A, self.b * factor)
+        """``factor * P = {factor x : x in P}`` (about the origin, as for every set type; a
+        negative factor reflects, 0 gives the origin), with offsets rounded up so that the
+        result contains the exact scaled set."""
+        f = float(factor)
+        if f == 0.0:
+            if self.is_empty():
+                raise SetError("scale: expected a nonempty polytope for the factor 0, found it empty")
+            n = self.dim
+            return HPolytope(np.vstack([np.eye(n), -np.eye(n)]), np.zeros(2 * n))
+        A = self.A if f > 0 else -self.A
+        return HPolytope(A, rigor.mul_upper(abs(f), self.b))
 
 
-def _verified_lower_support(S, D):
-    """Rigorous lower bounds of ``h_S(d)`` per row of D (``-inf`` where none is known)."""
-    return np.asarray(S.support_lower(D), dtype=float).reshape(-1)
+def _principal_frame(V):
+    """Principal frame of a point cloud (rows of V, not all equal): centre ``mid`` of its box,
+    orthonormal ``basis`` of its affine hull (singular values above ``RANK`` times the largest;
+    thin SVD, memory linear in the number of points) and ``null`` of the rest, and the points'
+    coordinates ``Ys`` in the basis, centred at ``ymid`` and scaled by their half-ranges ``half``."""
+    N, n = V.shape
+    mid = 0.5 * V.min(axis=0) + 0.5 * V.max(axis=0)
+    X = V - mid
+    _, s, Vt = np.linalg.svd(X, full_matrices=N < n)
+    s = np.concatenate([s, np.zeros(n - s.size)])
+    r = int(np.sum(s > RANK * s[0]))
+    basis, null = Vt[:r].T, Vt[r:].T
+    Y = X @ basis
+    half = 0.5 * (Y.max(axis=0) - Y.min(axis=0))
+    ymid = 0.5 * (Y.max(axis=0) + Y.min(axis=0))
+    return mid, basis, null, ymid, half, (Y - ymid) / half
 
 
-def _unique_points(P, tol=COPLANAR):
-    scale = max(1.0, float(np.abs(P).max()))
-    key = np.round(P / (tol * scale))
-    _, idx = np.unique(key, axis=0, return_index=True)
-    return P[np.sort(idx)]
+def convex_hull_vertices(V):
+    """The rows of V that are vertices of their convex hull (qhull in the points' principal
+    frame, inside their affine hull): a float construction that keeps thin hulls."""
+    V = as_matrix(V, "points")
+    if len(V) <= 1 or np.all(V == V[0]):
+        return V[:1].copy()
+    _, basis, _, _, _, Ys = _principal_frame(V)
+    if basis.shape[1] == 1:
+        return V[[int(np.argmin(Ys[:, 0])), int(np.argmax(Ys[:, 0]))]]
+    try:
+        return V[scipy.spatial.ConvexHull(Ys).vertices]
+    except scipy.spatial.QhullError as exc:
+        raise SetError(f"convex_hull_vertices: qhull failed: {str(exc).splitlines()[0]}") from None
+
+
+def _cluster(P, tol):
+    """Indices of representatives of the points of P (rows), one per group of points closer
+    than ``tol`` (greedy over a k-d tree)."""
+    if len(P) <= 1:
+        return np.arange(len(P))
+    tree = scipy.spatial.cKDTree(P)
+    taken = np.zeros(len(P), dtype=bool)
+    reps = []
+    for i in range(len(P)):
+        if taken[i]:
+            continue
+        reps.append(i)
+        for j in tree.query_ball_point(P[i], tol):
+            taken[j] = True
+    return np.array(reps, dtype=int)
+
+
+def _merge_indices(A, off, tol=DUPLICATE_ROW):
+    """Representatives of groups of rows (unit normals A, frame offsets ``off``) that agree to
+    ``tol`` in both; each group is represented by its loosest row (largest offset)."""
+    key = np.hstack([A, off[:, None]])
+    if len(key) <= 1:
+        return np.arange(len(key))
+    tree = scipy.spatial.cKDTree(key)
+    taken = np.zeros(len(key), dtype=bool)
+    reps = []
+    for i in np.argsort(-off, kind="stable"):
+        if taken[i]:
+            continue
+        reps.append(i)
+        for j in tree.query_ball_point(key[i], tol * np.sqrt(key.shape[1])):
+            taken[j] = True
+    return np.sort(np.array(reps, dtype=int))
+
+
+def _merge_rows(A, b):
+    """Unit normals of the rows that remain after merging near duplicates (hull equations in a
+    well-rounded frame, offsets there of order 1)."""
+    A = A / rigor.row_norms(A)[:, None]
+    return A[_merge_indices(A, b)]

@@ -36,7 +36,7 @@ def to_pypolycontain(S):
     """``H_polytope`` for an HPolytope or Box, ``zonotope`` for a Zonotope."""
     pp = pypolycontain_module()
     if isinstance(S, Box):
-        S = S.to_hpolytope()
+        S = HPolytope.from_box(S)
     if isinstance(S, HPolytope):
         return pp.H_polytope(np.array(S.A), np.array(S.b).reshape(-1, 1))
     if isinstance(S, Zonotope):
