@@ -110,7 +110,10 @@ def test_membership_containment_volume_against_hull(seed, n):
 @settings(max_examples=30)
 @given(seed=seeds, n=dims)
 def test_disjoint_intersections_are_empty(seed, n):
-    """30 random pairs of polytopes separated by a hyperplane: the intersection is empty."""
+    """30 random pairs of polytopes: separated by a hyperplane (a rigorous separation: the
+    verified support bounds leave a gap), the intersection is empty; translated so that both
+    contain one point (checked exactly), or touching in a single face (Q shifted to meet P), it
+    is not empty."""
     rng = np.random.default_rng(seed)
     P = random_polytope(rng, n)
     c = rng.normal(size=n)
@@ -118,8 +121,18 @@ def test_disjoint_intersections_are_empty(seed, n):
     Q = random_polytope(rng, n)
     gap = P.support(c) - (-Q.support(-c)) + 0.1       # shift Q beyond P along c
     Q_far = HPolytope(Q.A, Q.b + Q.A @ (c * gap))
+    assert P.support_upper(c) < -Q_far.support_upper(-c)  # rigorous: P and Q_far are disjoint
     assert P.intersect(Q_far).is_empty()
-    assert not P.intersect(Q).is_empty() or P.intersect(Q).chebyshev_ball()[1] <= 1e-10
+    # Q moved so that its Chebyshev centre is P's: the two share that point exactly
+    zP, _ = P.chebyshev_ball()
+    zQ, _ = Q.chebyshev_ball()
+    Q_near = HPolytope(Q.A, Q.b + Q.A @ (zP - zQ))
+    assert P.contains_verified(zP)[0] == "pass" and Q_near.contains_verified(zP)[0] == "pass"
+    assert not P.intersect(Q_near).is_empty()
+    # touching: the intersection is a face of lower dimension, not empty
+    B = Box(-np.ones(n), np.ones(n))
+    touching = HPolytope.from_box(B).intersect(HPolytope.from_box(Box(np.r_[1.0, -np.ones(n - 1)], np.r_[3.0, np.ones(n - 1)])))
+    assert not touching.is_empty() and touching.volume() == 0.0
 
 
 def test_zonotope_order_reduction_is_an_outer_approximation():

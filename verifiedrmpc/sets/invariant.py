@@ -18,7 +18,7 @@ from .box import Box
 from .conversions import check_set, to_hpolytope_inner, to_zonotope
 from .hpolytope import HPolytope, convex_hull_vertices
 from .lp import lp_max
-from .tolerances import MAX_RPI_ITERATIONS, MAX_SPECTRAL_RADIUS, REDUNDANCY, RPI_CONSTRUCTION_MARGIN
+from .tolerances import MAX_MIN_RPI_TERMS, MAX_RPI_ITERATIONS, MAX_SPECTRAL_RADIUS, RPI_CONSTRUCTION_MARGIN, RPI_DETERMINED
 from .zonotope import Zonotope
 
 __all__ = ["RPIInfo", "max_rpi", "certify_rpi", "min_rpi_outer", "rpi_alpha", "spectral_radius",
@@ -89,9 +89,9 @@ def max_rpi(Phi, Y, D, max_iterations=MAX_RPI_ITERATIONS, margin=RPI_CONSTRUCTIO
     invariant sets for discrete-time linear systems", Math. Probl. Eng. 4, 1998, Alg. 6.1):
     ``O_t = {p : F Phi^s p <= g - sum_{r<s} h_D((Phi^r)^T F_i), s = 0..t}`` with ``{F p <= g}``
     an inner H-representation of Y (exact for H-polytopes and boxes); stop at the first ``t``
-    whose new rows are all redundant by at least ``REDUNDANCY`` (an LP each, in the frame of Y,
-    so relative to Y's extent): then ``O_inf = O_{t-1}`` and ``t - 1`` is the determinedness
-    index.  The offsets are accumulated exactly (exact
+    whose new rows are all implied by the current ones up to ``RPI_DETERMINED`` (an LP each, in
+    the frame of Y, so relative to Y's extent): then ``O_inf = O_{t-1}`` and ``t - 1`` is the
+    determinedness index.  The offsets are accumulated exactly (exact
     support values of boxes and zonotopes, verified bounds for H-polytopes) and rounded down.
     The disturbance support is enlarged by ``margin * ||F_i Phi^s||_1 * R_Y`` per step (``R_Y``
     the bounding radius of Y about the origin, the scale of the offsets), so that the result is
@@ -189,7 +189,7 @@ def _kg_iteration(Phi, Y, D, RY, margin, max_iterations, rho):
             res = lp_max(new_A[i], A_cur, b_cur, frame=FY)
             if res.status == "infeasible":
                 return HPolytope(A_cur, b_cur), t - 1, t, True
-            if not (res.status == "optimal" and (res.value - new_b[i]) <= -REDUNDANCY * scale[i]):
+            if not (res.status == "optimal" and (res.value - new_b[i]) <= RPI_DETERMINED * scale[i]):
                 keep.append(i)
         if not keep:
             C = HPolytope(A_cur, b_cur)
@@ -361,7 +361,7 @@ def rpi_alpha(Acl, W, s):
     return _alpha(interval_powers(Acl, s)[-1], W, _w_rows(W, "rpi_alpha"))
 
 
-def min_rpi_outer(Acl, W, eps, max_s=500, margin=RPI_CONSTRUCTION_MARGIN):
+def min_rpi_outer(Acl, W, eps, max_s=MAX_MIN_RPI_TERMS, margin=RPI_CONSTRUCTION_MARGIN):
     """Outer epsilon-approximation of the minimal RPI set of ``x+ = Acl x + w``, ``w in W``.
 
     S. V. Raković, E. C. Kerrigan, K. I. Kouramas, D. Q. Mayne, "Invariant approximations of

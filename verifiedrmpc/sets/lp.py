@@ -30,7 +30,8 @@ import scipy.optimize
 from ..errors import SolverError
 from . import rigor
 from .exact import fraction_down, fraction_up
-from .tolerances import FEASIBLE_PULL_STEPS, FLAT, FRAME_ROUNDED, LP_FEASIBILITY, MAX_FRAME_PASSES
+from .tolerances import (FEASIBLE_PULL_GROWTH, FEASIBLE_PULL_MIN, FEASIBLE_PULL_TRIES, FLAT, FRAME_ROUNDED, LP_FEASIBILITY,
+                         MAX_FRAME_PASSES)
 
 __all__ = ["LPResult", "VerifiedBound", "Frame", "lp_max", "verified_max", "verified_radius",
            "verified_feasible_point", "polyhedron_frame", "dual_bound_exact", "exact_dot_lower",
@@ -475,7 +476,13 @@ def verified_feasible_point(A, b, x):
 
 def _feasible_near(A, b, x, interior):
     """``x`` if exactly feasible, else ``x`` pulled toward the interior point until it is (the
-    float LP point may violate a row by rounding); ``None`` when nothing is found."""
+    float LP point may violate a row by rounding); ``None`` when nothing is found.
+
+    The pull is the least that the rows need: along ``x + t (z - x)`` row i is met once
+    ``t >= v_i / (v_i + s_i)`` (``v_i`` its violation at x, ``s_i`` its slack at z), so t starts at
+    twice the largest such ratio and grows by :data:`.tolerances.FEASIBLE_PULL_GROWTH` until the
+    rounded point is exactly feasible (at most ``FEASIBLE_PULL_TRIES`` times).
+    """
     if verified_feasible_point(A, b, x):
         return x
     if x is None:
@@ -484,10 +491,20 @@ def _feasible_near(A, b, x, interior):
         status, interior, rho = chebyshev_lp(A, b)
         if status != "optimal" or not rho > 0:
             return None
-    for t in FEASIBLE_PULL_STEPS:
+    A = np.asarray(A, dtype=float)
+    b = np.asarray(b, dtype=float)
+    v = rigor.matvec_enclosure(A, x)[1] - b
+    slack = b - rigor.matvec_enclosure(A, interior)[1]
+    if np.any(slack <= 0):
+        return None
+    bad = v > 0
+    t = float(min(1.0, 2.0 * np.max(v[bad] / (v[bad] + slack[bad])))) if np.any(bad) else 0.0
+    t = max(t, FEASIBLE_PULL_MIN)
+    for _ in range(FEASIBLE_PULL_TRIES):
         z = x + t * (interior - x)
         if verified_feasible_point(A, b, z):
             return z
+        t = min(1.0, t * FEASIBLE_PULL_GROWTH)
     return None
 
 

@@ -62,6 +62,8 @@ MAX_EXACT_GENERATORS = 18
 #: Largest number of candidate facets (subsets of generator directions) of a zonotope expanded
 #: into an H-representation or an exact containment test.
 MAX_ZONOTOPE_FACETS = 20000
+#: Largest number of n-subsets of generators summed by ``Zonotope.volume``.
+MAX_VOLUME_SUBSETS = 1_000_000
 
 # ---------------------------------------------------------------- invariant sets
 #: Margin added to the disturbance support in ``max_rpi``, per step, relative to the row norm
@@ -70,12 +72,23 @@ MAX_ZONOTOPE_FACETS = 20000
 #: rounding.  When the margin would empty the set (a flat maximal RPI set has no slack),
 #: ``max_rpi`` builds it without the margin.
 RPI_CONSTRUCTION_MARGIN = 1e-9
+#: ``max_rpi`` stops when every new row ``F_i Phi^t p <= g_i'`` is implied by the current rows up
+#: to this (frame units of Y: relative to Y's extent).  Much smaller than the construction
+#: margin, so a row dropped by this test costs less than the margin's slack; positive, so that a
+#: maximal RPI set with rows that stay exactly tight (a boundary case) is determined too.
+RPI_DETERMINED = 1e-12
 #: ``max_rpi`` refuses spectral radii at or above this (the iteration would not terminate).
 MAX_SPECTRAL_RADIUS = 0.999
 #: Default bound on ``max_rpi`` iterations.
 MAX_RPI_ITERATIONS = 500
+#: Default bound on the number of terms ``s`` of ``min_rpi_outer``.
+MAX_MIN_RPI_TERMS = 500
 
 # ---------------------------------------------------------------- verified LP points
-#: A float LP point that violates a row by rounding is pulled toward the Chebyshev centre by
-#: these fractions of the segment, until it is exactly feasible (:func:`.lp.verified_max`).
-FEASIBLE_PULL_STEPS = (1e-12, 1e-9, 1e-6, 1e-3)
+#: A float LP point that violates a row by rounding is pulled toward the Chebyshev centre by the
+#: least fraction of the segment the violated rows need; if rounding still leaves it infeasible,
+#: the fraction grows by this factor, at most ``FEASIBLE_PULL_TRIES`` times (:func:`.lp.verified_max`).
+FEASIBLE_PULL_GROWTH = 8.0
+FEASIBLE_PULL_TRIES = 12
+#: The smallest pull tried (a fraction of the segment).
+FEASIBLE_PULL_MIN = 1e-15

@@ -25,10 +25,12 @@ from .base import ConvexSet, as_directions, as_matrix, as_vector, frozen
 from .box import Box
 from .hpolytope import HPolytope
 from .lp import Frame, lp_max
-from .tolerances import FLAT, MAX_EXACT_GENERATORS, MAX_ZONOTOPE_FACETS, ZONOTOPE_MEMBERSHIP
+from .tolerances import FLAT, MAX_EXACT_GENERATORS, MAX_VOLUME_SUBSETS, ZONOTOPE_MEMBERSHIP
 from .verify import contains_rows
 
 __all__ = ["Zonotope"]
+
+_DET_BATCH = 100_000          # n-subsets per batch of determinants in volume() (memory, not a tolerance)
 
 
 class Zonotope(ConvexSet):
@@ -299,7 +301,10 @@ class Zonotope(ConvexSet):
         slack = tol * self._extent()
         if isinstance(other, ConvexSet):
             self._check_dim(other, "Zonotope.contains")
-            A = self._exact_rows()[0]
+            try:
+                A = self._exact_rows()[0]
+            except SetError:                                   # too many facets: through the vertices
+                return bool(np.all(self.contains(other.vertices(), tol)))
             return bool(np.all(np.asarray(other.support(A)) <= self.support(A) + slack * np.abs(A).sum(axis=1)))
         p = np.asarray(other, dtype=float)
         if p.ndim == 2:
@@ -428,14 +433,14 @@ class Zonotope(ConvexSet):
         if self.rank < n:
             return 0.0
         count = math.comb(p, n)
-        if count > 50 * MAX_ZONOTOPE_FACETS:
+        if count > MAX_VOLUME_SUBSETS:
             raise SetError(f"volume: zonotope with {p} generators in dimension {n} has {count} n-subsets, "
-                           f"expected at most {50 * MAX_ZONOTOPE_FACETS} (reduce its order first)")
+                           f"expected at most {MAX_VOLUME_SUBSETS} (reduce its order first)")
         G = self.generators
         total = 0.0
         subsets = itertools.combinations(range(p), n)
         while True:
-            chunk = list(itertools.islice(subsets, 100000))
+            chunk = list(itertools.islice(subsets, _DET_BATCH))
             if not chunk:
                 break
             mats = G[:, np.array(chunk)].transpose(1, 0, 2)
