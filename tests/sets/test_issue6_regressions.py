@@ -361,3 +361,22 @@ def test_box_docstrings_do_not_call_an_enclosure_exact():
     """Issue 6: box.py said "Exact" for the zonotope that encloses the box."""
     assert "containing the box" in Zonotope.from_box.__doc__
     assert "Exact" not in (Box.center_radius_outer.__doc__ or "")
+
+
+def test_every_containment_checker_passes_fails_and_is_inconclusive():
+    """Box, HPolytope and Zonotope containers: pass with margin, fail with a witness, and
+    inconclusive (never pass) for a set that touches the boundary exactly through an inexact
+    coefficient (max x = 1 exactly over {0.1 x + 0.1 y <= 0.1, x, y >= 0}: the dual bound cannot
+    show <= 1, and no point shows > 1)."""
+    P = HPolytope([[0.1, 0.1], [-1.0, 0.0], [0.0, -1.0]], [0.1, 0.0, 0.0])
+    assert exact_vertices(P.A.tolist(), P.b.tolist())[-1] == (Fraction(1), Fraction(0))
+    containers = {"box": Box([-2.0, -2.0], [1.0, 1.0]),
+                  "hpolytope": HPolytope.from_box(Box([-2.0, -2.0], [1.0, 1.0])),
+                  "zonotope": Zonotope([-0.5, -0.5], [[1.5, 0.0], [0.0, 1.5]])}
+    for name, S in containers.items():
+        assert S.contains_verified(P)[0] == "inconclusive", name
+        assert S.contains_verified(P.scale(0.5))[0] == "pass", name
+        status, detail = S.contains_verified(P.scale(1.5))
+        assert status == "fail" and detail["violation_lower_bound"] > 0.4, name
+        assert S.contains_verified(np.array([1.0, 1.0]))[0] == "pass", name
+        assert S.contains_verified(np.array([1.0, 1.0000000000000002]))[0] == "fail", name

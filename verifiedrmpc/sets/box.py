@@ -183,17 +183,19 @@ class Box(ConvexSet):
         return type(H).from_box(self).cartesian_product(H)
 
     def contains(self, other, tol=0.0):
-        """Float point (array) or set membership (sets via their support function); not a
-        certificate: see :meth:`contains_verified`.  ``tol`` is absolute."""
+        """Float point (array) or set membership (sets via their support function), with a slack
+        of ``tol`` times the box's largest half-width (relative, like every set type; the default
+        0 compares exactly).  Not a certificate: see :meth:`contains_verified`."""
+        slack = tol * float(np.max(self.radius)) if tol else 0.0
         if isinstance(other, ConvexSet):
             self._check_dim(other, "Box.contains")
             n = self.dim
-            return bool(np.all(other.support(np.eye(n)) <= self.upper + tol)
-                        and np.all(-other.support(-np.eye(n)) >= self.lower - tol))
+            return bool(np.all(other.support(np.eye(n)) <= self.upper + slack)
+                        and np.all(-other.support(-np.eye(n)) >= self.lower - slack))
         p = np.asarray(other, dtype=float)
         if p.shape[-1] != self.dim:
             raise DimensionError(f"Box.contains: expected points of dimension {self.dim}, got {p.shape}")
-        inside = np.all((p >= self.lower - tol) & (p <= self.upper + tol), axis=-1)
+        inside = np.all((p >= self.lower - slack) & (p <= self.upper + slack), axis=-1)
         return bool(inside) if p.ndim == 1 else inside
 
     def contains_verified(self, other):
@@ -225,6 +227,6 @@ class Box(ConvexSet):
         """``factor * B = {factor x : x in B}`` (about the origin, as for every set type; a
         negative factor reflects), rounded outward so that it contains the exact scaled box."""
         f = float(factor)
-        lo = np.minimum(rigor.mul_lower(f, self.lower), rigor.mul_lower(f, self.upper))
-        hi = np.maximum(rigor.mul_upper(f, self.lower), rigor.mul_upper(f, self.upper))
+        lo = np.minimum(rigor.mul_lower_tight(f, self.lower), rigor.mul_lower_tight(f, self.upper))
+        hi = np.maximum(rigor.mul_upper_tight(f, self.lower), rigor.mul_upper_tight(f, self.upper))
         return Box(lo, hi)

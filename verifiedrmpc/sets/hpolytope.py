@@ -74,7 +74,7 @@ class HPolytope(ConvexSet):
     # ------------------------------------------------------------------ constructors
     @classmethod
     def from_box(cls, box):
-        """The exact H-representation of a :class:`Box` (or of ``Box(lower, upper)``)."""
+        """The exact H-representation of a :class:`Box` (its rows ``±e_j``, its bounds as offsets)."""
         if not isinstance(box, Box):
             raise SetError(f"HPolytope.from_box: expected a Box, got {type(box).__name__}")
         A, b = box.halfspaces()
@@ -539,7 +539,7 @@ class HPolytope(ConvexSet):
             n = self.dim
             return HPolytope(np.vstack([np.eye(n), -np.eye(n)]), np.zeros(2 * n))
         A = self.A if f > 0 else -self.A
-        return HPolytope(A, rigor.mul_upper(abs(f), self.b))
+        return HPolytope(A, rigor.mul_upper_tight(abs(f), self.b))
 
 
 def _principal_frame(V):

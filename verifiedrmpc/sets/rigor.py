@@ -20,7 +20,7 @@ from ..intervals.rounding import down_array, up_array
 
 __all__ = ["dn", "up", "sum_enclosure", "matvec_enclosure", "abs_upper", "mul_upper",
            "nonneg_sum_upper", "UNIT_ROUNDOFF", "abs_lower", "mul_lower", "interval_matmul",
-           "midpoint_radius", "two_sum", "two_product", "row_norms", "add_down", "add_up", "sub_down", "sub_up"]
+           "midpoint_radius", "two_sum", "two_product", "row_norms", "mul_lower_tight", "mul_upper_tight", "add_down", "add_up", "sub_down", "sub_up"]
 
 UNIT_ROUNDOFF = 2.0 ** -53
 _TINY = 5e-324
@@ -46,12 +46,13 @@ def _enclose(s, abs_sum, n, underflow, exact_zero):
             err = up(err + (n + 1) * _TINY)
         lo = dn(s - err)
         hi = up(s + err)
-    lo = np.where(exact_zero, 0.0, lo)
-    hi = np.where(exact_zero, 0.0, hi)
-    bad = ~np.isfinite(s) | ~np.isfinite(err)
-    if np.any(bad):
-        lo = np.where(bad, -np.inf, lo)
-        hi = np.where(bad, np.inf, hi)
+        if np.any(exact_zero):
+            lo = np.where(exact_zero, 0.0, lo)
+            hi = np.where(exact_zero, 0.0, hi)
+        if not (np.all(np.isfinite(s)) and np.all(np.isfinite(err))):
+            bad = ~np.isfinite(s) | ~np.isfinite(err)
+            lo = np.where(bad, -np.inf, lo)
+            hi = np.where(bad, np.inf, hi)
     return lo, hi
 
 
@@ -118,8 +119,24 @@ def two_product(a, b):
 
 
 def mul_lower(a, b):
-    """Lower bound of the exact elementwise product of floats a and b (exact, with no step,
-    when the product is exact: a zero factor, a power of two, short mantissas)."""
+    """Lower bound of the exact elementwise product of floats a and b (exact when a factor is 0)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.where((a == 0) | (b == 0), 0.0, dn(a * b))
+
+
+def mul_upper(a, b):
+    """Upper bound of the exact elementwise product of floats a and b (exact when a factor is 0)."""
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.where((a == 0) | (b == 0), 0.0, up(a * b))
+
+
+def mul_lower_tight(a, b):
+    """Lower bound of the exact product, with no step where the product is exact (a power of
+    two, short mantissas: decided by :func:`two_product`); slower than :func:`mul_lower`."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     p, e = two_product(a, b)
@@ -127,8 +144,8 @@ def mul_lower(a, b):
         return np.where((a == 0) | (b == 0), 0.0, np.where(e >= 0, p, dn(p)))
 
 
-def mul_upper(a, b):
-    """Upper bound of the exact elementwise product of floats a and b (exact when it can be)."""
+def mul_upper_tight(a, b):
+    """Upper bound of the exact product, with no step where the product is exact."""
     a = np.asarray(a, dtype=float)
     b = np.asarray(b, dtype=float)
     p, e = two_product(a, b)

@@ -75,7 +75,8 @@ def contains_rows(A, b, rows, other, dim, what, center=None):
     rows, else a list of ``(a_i, beta_i)`` in Fractions (``A`` then approximates the ``a_i``).
     ``center``: the container's centre (for the correction of stage 1).  ``detail`` holds
     ``min_margin_lower_bound`` on pass, else the deciding ``row``, and on fail
-    ``violation_lower_bound`` and a ``witness`` point of ``other`` where one is known.
+    ``violation_lower_bound`` (for that row scaled to max-norm 1) and a ``witness`` point of
+    ``other`` where one is known.
     """
     X = _as_checked(other, dim, what)
     A = np.atleast_2d(np.asarray(A, dtype=float))
@@ -116,7 +117,8 @@ def contains_rows(A, b, rows, other, dim, what, center=None):
             margins[i] = exact.fraction_down(beta - hi)
             continue
         if lo is not None and lo > beta:
-            detail = {"row": int(i), "violation_lower_bound": exact.fraction_down(lo - beta)}
+            scale = max(abs(q) for q in a)               # violation of the row scaled to max-norm 1
+            detail = {"row": int(i), "violation_lower_bound": exact.fraction_down((lo - beta) / scale)}
             if hasattr(X, "support_point"):
                 point = X.support_point(a)
                 if point is not None:
