@@ -19,8 +19,8 @@ from ..intervals.rounding import fraction_enclosure
 from .tolerances import MAX_ZONOTOPE_FACETS
 
 __all__ = ["dyadic", "int_det", "int_cross", "int_nullspace", "primitive", "ZonotopeStructure",
-           "zonotope_structure", "fraction_down", "fraction_up", "float_direction", "exact_dot",
-           "fractions_of"]
+           "zonotope_structure", "fraction_down", "fraction_up", "fraction_bounds", "float_direction",
+           "exact_dot", "fractions_of", "int_matrix"]
 
 
 def fractions_of(v):
@@ -36,6 +36,19 @@ def fraction_down(q):
 def fraction_up(q):
     """Smallest float ``>= q``."""
     return fraction_enclosure(Fraction(q))[1]
+
+
+def fraction_bounds(q):
+    """``(largest float <= q, smallest float >= q)``."""
+    return fraction_enclosure(Fraction(q))
+
+
+def int_matrix(A):
+    """``(M, e)`` with ``A = M / 2^e`` exactly: M a nested list of ints, e >= 0 (one exponent)."""
+    A = np.asarray(A, dtype=float)
+    ratios = [[float(v).as_integer_ratio() for v in row] for row in A]
+    e = max((d.bit_length() - 1 for row in ratios for _, d in row), default=0)
+    return [[num << (e - (d.bit_length() - 1)) for num, d in row] for row in ratios], e
 
 
 def dyadic(v):

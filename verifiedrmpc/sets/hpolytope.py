@@ -26,16 +26,17 @@ from fractions import Fraction
 
 import numpy as np
 import scipy.linalg
+import scipy.optimize
 import scipy.spatial
 
 from ..errors import DimensionError, SetError
 from . import exact, rigor
 from .base import ConvexSet, as_directions, as_matrix, as_vector, frozen
 from .box import Box
-from .lp import (Frame, chebyshev_lp, dual_bound_exact, lp_max, polyhedron_frame, verified_feasible_point,
-                 verified_max, verified_radius)
+from .lp import (Frame, chebyshev_lp, dual_bound_exact, dual_bounds, lp_max, polyhedron_frame, verified_max,
+                 verified_radius)
 from .tolerances import (CONTAINMENT, DUPLICATE_ROW, FLAT, LINEAR_MAP_CONDITION, MEMBERSHIP, RANK, REDUNDANCY,
-                         REDUNDANCY_RELAXATION, VERTEX_MERGE)
+                         REDUNDANCY_RELAXATION, VERTEX_DUAL_MAX_DIM, VERTEX_DUAL_SLACK, VERTEX_MERGE)
 from .verify import contains_rows
 
 __all__ = ["HPolytope", "convex_hull_vertices"]
@@ -56,6 +57,7 @@ class HPolytope(ConvexSet):
         self._vertices = None
         self._cheb = None
         self._bbox = None
+        self._active = None
 
     @classmethod
     def _with_frame(cls, A, b, frame):
@@ -193,17 +195,60 @@ class HPolytope(ConvexSet):
         c, r = self.chebyshev_ball()
         return c if c is not None and np.isfinite(r) and r > 0 else None
 
-    def _verified(self, direction):
+    def _verified(self, direction, want_lower=True):
         F = self.frame()
         x0, R0 = self._verified_center_radius()
-        return verified_max(direction, self.A, self.b, R0, center=x0,
-                            frame=F if F.status == "bounded" else None, interior=self._interior())
+        return verified_max(direction, self.A, self.b, R0, center=x0, frame=F if F.status == "bounded" else None,
+                            interior=self._interior() if want_lower else None, want_lower=want_lower)
 
     def support_upper(self, d):
-        """Rigorous upper bounds of the support function (``inf`` where none is found)."""
+        """Rigorous upper bounds of the support function (``inf`` where none is found).
+
+        Each bound is an LP dual bound (:func:`.lp.dual_bounds`), valid for any non-negative dual
+        vector.  Where the vertices are at hand (dimension at most
+        :data:`.tolerances.VERTEX_DUAL_MAX_DIM`, or already enumerated) the dual comes without
+        an LP: the non-negative least-squares multipliers of the rows active at the maximizing
+        vertex; it is used when the bound it gives is within
+        :data:`.tolerances.VERTEX_DUAL_SLACK` (frame units) of the vertex maximum, and an LP
+        gives the dual otherwise.  Either way the bound rests only on the dual arithmetic.
+        """
         D, single = as_directions(d, self.dim)
-        out = np.array([min(self._verified(direction).upper, self._row_bound(direction)) for direction in D])
+        out = np.full(D.shape[0], np.nan)
+        if D.shape[0] and (self._vertices is not None or self.dim <= VERTEX_DUAL_MAX_DIM) and self.is_bounded():
+            out = self._vertex_dual_bounds(D)
+        for i in np.flatnonzero(np.isnan(out)):
+            out[i] = self._verified(D[i], want_lower=False).upper
+        out = np.minimum(out, [self._row_bound(direction) for direction in D])
         return float(out[0]) if single else out
+
+    def _vertex_dual_bounds(self, D):
+        """Dual bounds from the rows active at the maximizing vertex; NaN where not tight enough."""
+        V, active = self._vertex_activity()
+        x0, R0 = self._verified_center_radius()
+        scores = D @ V.T
+        best = np.argmax(scores, axis=1)
+        bounds = np.full(D.shape[0], np.nan)
+        for j in np.unique(best):                          # one batch per maximizing vertex
+            S = active[j]
+            if not S.size:
+                continue
+            I = np.flatnonzero(best == j)
+            Y = np.array([scipy.optimize.nnls(self.A[S].T, D[i])[0] for i in I])
+            bounds[I] = dual_bounds(D[I], self.A[S], self.b[S], Y, R0, x0)
+        slack = VERTEX_DUAL_SLACK * rigor.row_norms(D) * self.frame().extent
+        return np.where(bounds <= scores.max(axis=1) + slack, bounds, np.nan)
+
+    def _vertex_activity(self):
+        """The vertices and, per vertex, the rows active there (slack below ``VERTEX_MERGE`` in
+        frame units), cached."""
+        if self._active is None:
+            V = self.vertices()
+            F = self.frame()
+            norms = rigor.row_norms(self.A @ F.axes)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                slack = (self.b[None, :] - V @ self.A.T) / norms[None, :]
+            self._active = (V, [np.flatnonzero((norms > 0) & (row <= VERTEX_MERGE)) for row in slack])
+        return self._active
 
     def _row_bound(self, direction):
         """``b_k`` when ``direction`` is exactly the row ``A_k`` (then ``h(d) <= b_k`` exactly)."""

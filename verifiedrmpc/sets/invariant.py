@@ -310,14 +310,42 @@ def certify_rpi(C, Phi, D, Y=None):
 
 
 def interval_powers(A, s):
-    """Rigorous enclosures ``[lo_k, hi_k]`` of ``A^k`` for ``k = 0..s`` (interval matrix products,
-    :func:`.rigor.interval_matmul`; ``A^0 = I`` exactly)."""
-    A = _square(A, "interval_powers A")
-    out = [(np.eye(A.shape[0]), np.eye(A.shape[0]))]
-    for _ in range(s):
-        lo, hi = out[-1]
-        out.append(rigor.interval_matmul(A, A, lo, hi))
-    return out
+    """Tightest float enclosures ``[lo_k, hi_k]`` of ``A^k`` for ``k = 0..s``.
+
+    The powers are computed exactly: ``A = M / 2^e`` with an integer matrix ``M`` (every float is
+    dyadic), ``A^k = M^k / 2^(k e)`` in integer arithmetic, and each entry is rounded outward to
+    the neighbouring floats.  Repeated interval products would also be rigorous, but their
+    widths grow like ``rho(|A|)^k`` (wrapping), which for a non-normal ``A`` swamps the decaying
+    ``A^k`` within a few dozen steps; exact powers keep every enclosure one ulp wide.
+    """
+    powers = _ExactPowers(_square(A, "interval_powers A"))
+    return [powers.next() for _ in range(s + 1)]
+
+
+class _ExactPowers:
+    """``A^0, A^1, ...`` one at a time, exactly in integers, each returned as float bounds."""
+
+    def __init__(self, A):
+        self.n = A.shape[0]
+        self.M, self.e = exact.int_matrix(A)
+        self.k = -1
+        self.P = None
+
+    def next(self):
+        n = self.n
+        self.k += 1
+        if self.k == 0:
+            self.P = [[int(i == j) for j in range(n)] for i in range(n)]
+            return np.eye(n), np.eye(n)
+        M, P = self.M, self.P
+        self.P = P = [[sum(M[i][l] * P[l][j] for l in range(n) if M[i][l]) for j in range(n)] for i in range(n)]
+        den = 1 << (self.k * self.e)
+        lo = np.empty((n, n))
+        hi = np.empty((n, n))
+        for i in range(n):
+            for j in range(n):
+                lo[i, j], hi[i, j] = exact.fraction_bounds(Fraction(P[i][j], den))
+        return lo, hi
 
 
 def _w_rows(W, what):
@@ -372,7 +400,7 @@ def min_rpi_outer(Acl, W, eps, max_s=MAX_MIN_RPI_TERMS, margin=RPI_CONSTRUCTION_
     ``alpha°(s) <= eps / (eps + M(s))`` (eq. 13) gives the RPI set
     ``F(alpha, s) = (1 - alpha)^-1 F_s ⊆ F_inf ⊕ B_inf(eps)``.
 
-    What is rigorous: the powers ``Acl^k`` are enclosed by interval matrix products
+    What is rigorous: the powers ``Acl^k`` are computed exactly and enclosed to one ulp
     (:func:`interval_powers`); ``alpha`` is an upper bound of ``alpha°(s)`` from the *exact*
     facets of W (exact rows of boxes and H-polytopes, the exact rational facets of a zonotope
     — never a float H-representation), ``M(s)`` an upper bound, and the criterion is checked
@@ -402,7 +430,8 @@ def min_rpi_outer(Acl, W, eps, max_s=MAX_MIN_RPI_TERMS, margin=RPI_CONSTRUCTION_
     if not (np.isfinite(eps) and eps > 0):
         raise SetError(f"min_rpi_outer: expected a finite eps > 0, got {eps}")
     rows = _w_rows(W, "min_rpi_outer")
-    P = [(np.eye(n), np.eye(n))]
+    powers = _ExactPowers(Acl)
+    P = [powers.next()]
     sum_pos = np.zeros(n)
     sum_neg = np.zeros(n)
     alpha = np.inf
@@ -410,7 +439,7 @@ def min_rpi_outer(Acl, W, eps, max_s=MAX_MIN_RPI_TERMS, margin=RPI_CONSTRUCTION_
         lo, hi = P[-1]
         sum_pos = rigor.up(sum_pos + W.support_upper_interval(lo, hi))       # h_W((A^{s-1})^T e_j)
         sum_neg = rigor.up(sum_neg + W.support_upper_interval(-hi, -lo))
-        P.append(rigor.interval_matmul(Acl, Acl, lo, hi))
+        P.append(powers.next())
         alpha = _alpha(P[-1], W, rows)
         M = float(max(sum_pos.max(), sum_neg.max()))
         if alpha < 1.0 and float(rigor.mul_upper(alpha, rigor.add_up(eps, M))) <= eps:

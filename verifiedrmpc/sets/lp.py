@@ -34,7 +34,7 @@ from .tolerances import (FEASIBLE_PULL_GROWTH, FEASIBLE_PULL_MIN, FEASIBLE_PULL_
                          MAX_FRAME_PASSES)
 
 __all__ = ["LPResult", "VerifiedBound", "Frame", "lp_max", "verified_max", "verified_radius",
-           "verified_feasible_point", "polyhedron_frame", "dual_bound_exact", "exact_dot_lower",
+           "verified_feasible_point", "polyhedron_frame", "dual_bound_exact", "dual_bounds", "exact_dot_lower",
            "chebyshev_lp"]
 
 
@@ -395,25 +395,39 @@ def _rescaled(frame, U, mid, half):
 def _dual_bound(c, A, b, y, radius, center):
     """Rigorous upper bound ``y^T b + r^T x0 + ||r||_1 R`` with ``r = c - A^T y`` (inf when it
     cannot be formed)."""
-    y = np.maximum(np.asarray(y, dtype=float), 0.0)
-    lo, hi = rigor.matvec_enclosure(A.T, y)
+    return float(dual_bounds(np.asarray(c, dtype=float)[None, :], A, b, np.asarray(y, dtype=float)[None, :],
+                             radius, center)[0])
+
+
+def dual_bounds(C, A, b, Y, radius, center=None):
+    """Rigorous upper bounds of ``max c_k^T x`` over ``{A x <= b}``, one per row of C, from dual
+    vectors (rows of Y, clipped at 0: any ``y >= 0`` gives a valid bound), given
+    ``||x - center||_inf <= radius`` on the polyhedron: ``y^T b + r^T x0 + ||r||_1 R`` with
+    ``r = c - A^T y``, every quantity outward-rounded (module docstring).  Vectorized."""
+    C = np.atleast_2d(np.asarray(C, dtype=float))
+    A = np.asarray(A, dtype=float)
+    b = np.asarray(b, dtype=float)
+    Y = np.maximum(np.atleast_2d(np.asarray(Y, dtype=float)), 0.0)
+    # only the rows some y uses: the a-priori rounding bound grows with the length of the sums
+    used = np.flatnonzero(np.any(Y > 0, axis=0))
+    A, b, Y = A[used], b[used], Y[:, used]
+    if used.size == 0:
+        A, b, Y = np.zeros((1, C.shape[1])), np.zeros(1), np.zeros((C.shape[0], 1))
+    lo, hi = rigor.matvec_enclosure(Y, A)                    # rows: A^T y_k
     with np.errstate(over="ignore", invalid="ignore"):
-        r_lo = rigor.dn(c - hi)
-        r_hi = rigor.up(c - lo)
-    exact_zero = (lo == hi) & (c == hi)
+        r_lo = rigor.dn(C - hi)
+        r_hi = rigor.up(C - lo)
+    exact_zero = (lo == hi) & (C == hi)
     r_lo = np.where(exact_zero, 0.0, r_lo)
     r_hi = np.where(exact_zero, 0.0, r_hi)
-    r1 = float(rigor.nonneg_sum_upper(rigor.abs_upper(r_lo, r_hi)))
-    _, yb = rigor.matvec_enclosure(y[None, :], b)
-    total = float(yb[0])
+    r1 = rigor.nonneg_sum_upper(rigor.abs_upper(r_lo, r_hi), axis=1)
+    total = rigor.matvec_enclosure(Y, b)[1]
     if center is not None:
         shift = np.maximum(rigor.mul_upper(r_lo, center), rigor.mul_upper(r_hi, center))
-        total = float(rigor.up(total + float(rigor.sum_enclosure(shift)[1])))
-    if r1 == 0.0:
-        return total
-    if not np.isfinite(radius):
-        return np.inf
-    return float(rigor.up(total + float(rigor.mul_upper(r1, radius))))
+        total = rigor.add_up(total, rigor.sum_enclosure(shift, axis=1)[1])
+    with np.errstate(over="ignore", invalid="ignore"):
+        padded = rigor.add_up(total, rigor.mul_upper(r1, radius)) if np.isfinite(radius) else np.full_like(total, np.inf)
+    return np.where(r1 == 0.0, total, padded)
 
 
 def _int_matrix(A):
@@ -514,13 +528,13 @@ def exact_dot_lower(c, x):
     return fraction_down(total)
 
 
-def verified_max(c, A, b, radius, lp=None, center=None, frame=None, interior=None):
+def verified_max(c, A, b, radius, lp=None, center=None, frame=None, interior=None, want_lower=True):
     """Rigorous bounds on ``max c^T x`` over ``{A x <= b}``, given ``||x - center||_inf <= radius``
     there (``center`` defaults to the origin).
 
     The upper bound comes from the LP dual (module docstring); the lower bound from the LP's
     primal point when it is exactly feasible (pulled toward ``interior``, by default the
-    Chebyshev centre, if it is not).
+    Chebyshev centre, if it is not); ``want_lower=False`` skips it (``lower`` is then ``-inf``).
     ``lp`` may pass an already solved LP; ``frame`` is used to solve it.
     """
     c = np.asarray(c, dtype=float)
@@ -531,7 +545,7 @@ def verified_max(c, A, b, radius, lp=None, center=None, frame=None, interior=Non
         return VerifiedBound(upper=np.inf, lower=-np.inf, status=res.status if res.status != "optimal" else "inconclusive")
     upper = _dual_bound(c, A, b, res.dual, radius, center)
     lower = -np.inf
-    point = _feasible_near(A, b, res.x, interior)
+    point = _feasible_near(A, b, res.x, interior) if want_lower else None
     if point is not None:
         lower = exact_dot_lower(c, point)
     status = "verified" if np.isfinite(upper) else "inconclusive"

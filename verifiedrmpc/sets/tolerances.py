@@ -46,6 +46,13 @@ DUPLICATE_ROW = 1e-12
 #: Points of a float vertex enumeration closer than this (frame units, i.e. relative to the
 #: set's extent about its centre) are one vertex.
 VERTEX_MERGE = 1e-9
+#: ``HPolytope.support_upper`` takes its dual vectors from the rows active at the maximizing
+#: vertex (no LP) in dimensions up to this, or whenever the vertices are already enumerated ...
+VERTEX_DUAL_MAX_DIM = 3
+#: ... when the bound they give is within this (frame units: times ``||d||`` and the extent) of
+#: the maximum over the vertices; otherwise an LP supplies the dual (the bound is rigorous either
+#: way: this decides only its tightness).
+VERTEX_DUAL_SLACK = 1e-12
 #: Singular values of a point cloud below this times the largest count as zero (affine hull
 #: of the points in :meth:`HPolytope.from_vertices`).
 RANK = 1e-10
