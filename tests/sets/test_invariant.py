@@ -88,10 +88,10 @@ def test_non_termination_is_a_clear_error():
 
 def test_certificate_fails_on_a_set_that_is_not_invariant():
     Phi = np.array([[0.5, 0.0], [1.0, -0.5]])
-    Y = HPolytope.from_box(Box([-10, -10], [10, 10]))
+    Y = Box([-10, -10], [10, 10]).to_hpolytope()
     status, detail = certify_rpi(Y, Phi, Zonotope(np.zeros(2)))      # the box itself is not invariant
     assert status == "fail"
-    status, _ = certify_rpi(HPolytope.from_box(Box([-1], [1])), np.array([[0.5]]), Box([-0.6], [0.6]))
+    status, _ = certify_rpi(Box([-1], [1]).to_hpolytope(), np.array([[0.5]]), Box([-0.6], [0.6]))
     assert status == "fail"
 
 

@@ -14,11 +14,10 @@ import pytest
 
 from verifiedrmpc.errors import DimensionError, SetError
 from verifiedrmpc.intervals import rounding
-from verifiedrmpc.sets import (Box, HPolytope, Zonotope, certify_rpi, max_rpi, min_rpi_outer, rpi_alpha,
-                               to_hpolytope)
+from verifiedrmpc.sets import Box, HPolytope, Zonotope, certify_rpi, max_rpi, min_rpi_outer, rpi_alpha
 from verifiedrmpc.sets import rigor
 
-from .brute import (exact_box_support, exact_dot, exact_in_hpolytope, exact_in_zonotope, exact_vertices,
+from .brute import (exact_box_support, exact_in_hpolytope, exact_in_zonotope, exact_vertices,
                     exact_zonotope_facets, exact_zonotope_support, fr)
 
 SETS = pathlib.Path(__file__).resolve().parents[2] / "verifiedrmpc" / "sets"

@@ -61,9 +61,9 @@ def test_containment_exactly_on_the_boundary_is_inconclusive():
 
 
 def test_containment_pass_and_fail_with_evidence():
-    P = HPolytope.from_box(Box([-1, -1], [1, 1]))
-    big = HPolytope.from_box(Box([-1.5, -1.5], [1.5, 1.5]))
-    small = HPolytope.from_box(Box([-0.5, -0.5], [0.5, 0.5]))
+    P = Box([-1, -1], [1, 1]).to_hpolytope()
+    big = Box([-1.5, -1.5], [1.5, 1.5]).to_hpolytope()
+    small = Box([-0.5, -0.5], [0.5, 0.5]).to_hpolytope()
     assert big.contains_verified(P)[0] == "pass"
     status, detail = small.contains_verified(P)
     assert status == "fail" and detail["violation_lower_bound"] > 0.4

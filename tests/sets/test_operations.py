@@ -131,7 +131,7 @@ def test_disjoint_intersections_are_empty(seed, n):
     assert not P.intersect(Q_near).is_empty()
     # touching: the intersection is a face of lower dimension, not empty
     B = Box(-np.ones(n), np.ones(n))
-    touching = HPolytope.from_box(B).intersect(HPolytope.from_box(Box(np.r_[1.0, -np.ones(n - 1)], np.r_[3.0, np.ones(n - 1)])))
+    touching = B.to_hpolytope().intersect(Box(np.r_[1.0, -np.ones(n - 1)], np.r_[3.0, np.ones(n - 1)]))
     assert not touching.is_empty() and touching.volume() == 0.0
 
 
@@ -176,7 +176,7 @@ def test_box_operations_are_exact():
 def test_conversions_round_trip():
     B = Box([-1, -0.5, 0], [1, 0.5, 2])
     D = _directions(np.random.default_rng(2), 3, 30)
-    for S in (HPolytope.from_box(B), Zonotope.from_box(B), Zonotope.from_box(B).to_hpolytope()):
+    for S in (B.to_hpolytope(), B.to_zonotope(), B.to_zonotope().to_hpolytope()):
         np.testing.assert_allclose(S.support(D), B.support(D), atol=1e-12)
 
 
@@ -219,7 +219,7 @@ def test_redundancy_removal_keeps_the_set():
 
 
 def test_chebyshev_ball_and_emptiness():
-    B = HPolytope.from_box(Box([0, 0], [2, 4]))
+    B = Box([0, 0], [2, 4]).to_hpolytope()
     c, r = B.chebyshev_ball()
     assert r == pytest.approx(1.0)
     assert B.verified_inner_radius(c) > 0.999
@@ -248,7 +248,7 @@ def test_duplicate_removal_never_changes_the_set():
 
 
 def test_affine_map_translates_the_image():
-    P = HPolytope.from_box(Box([-1, -1], [1, 1]))
+    P = Box([-1, -1], [1, 1]).to_hpolytope()
     M = np.array([[2.0, 0.0], [1.0, 1.0]])
     t = np.array([0.5, -1.0])
     Q = P.affine_map(M, t)

@@ -16,9 +16,9 @@ Every set type (:class:`~.box.Box`, :class:`~.zonotope.Zonotope`,
   ``minkowski_sum(other)``, ``pontryagin_difference(other)``, ``intersect(other)``,
   ``scale(factor)`` (``factor * S`` about the origin for every type), ``vertices()``,
   ``volume()``, ``is_empty()``, ``is_bounded()``;
-* zonotopes and H-polytopes also ``linear_map(M)`` and ``to_hpolytope()``; boxes convert
-  upward through ``HPolytope.from_box`` / ``Zonotope.from_box`` (the types import each other
-  one way only, see :mod:`.conversions`).
+* ``linear_map(M)``, ``to_hpolytope()`` (and for boxes ``to_zonotope()``).  The types import
+  each other one way only (box <- hpolytope <- zonotope); a box's upward conversions reach the
+  higher types through :func:`set_type` (see also :mod:`.conversions`).
 
 From these the generic operations follow: ``H ⊖ S`` needs only ``S.support_upper``.
 """
@@ -27,7 +27,7 @@ import numpy as np
 
 from ..errors import DimensionError
 
-__all__ = ["ConvexSet", "as_matrix", "as_vector", "as_directions"]
+__all__ = ["ConvexSet", "as_matrix", "as_vector", "as_directions", "register_set_type", "set_type"]
 
 
 def as_matrix(value, name, rows=None, cols=None):
@@ -70,6 +70,24 @@ def as_directions(d, n):
 def frozen(arr):
     arr.setflags(write=False)
     return arr
+
+
+#: The set types by name, filled as their modules load (``register_set_type``).  A lower type
+#: reaches a higher one through this table, never through an import, so the modules import each
+#: other one way only (box <- hpolytope <- zonotope) while ``Box.to_hpolytope()`` still works.
+_SET_TYPES = {}
+
+
+def register_set_type(cls):
+    """Class decorator: make a set type reachable by name from the lower types."""
+    _SET_TYPES[cls.__name__] = cls
+    return cls
+
+
+def set_type(name):
+    """The registered set type ``name`` (every type is registered once ``verifiedrmpc.sets`` is
+    imported, which importing any of its modules does)."""
+    return _SET_TYPES[name]
 
 
 class ConvexSet:

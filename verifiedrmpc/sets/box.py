@@ -1,9 +1,11 @@
 """Axis-aligned boxes ``{x : lower <= x <= upper}``: the lowest set type of the layer.
 
-A box imports no other set type.  Conversions go one way, from the lower type to the higher:
-``HPolytope.from_box(B)``, ``Zonotope.from_box(B)`` (or the generic
-:func:`~verifiedrmpc.sets.conversions.to_hpolytope` / ``to_zonotope``); the H-representation
-of a box is exact (:meth:`Box.halfspaces`).
+This module imports no other set type (the modules import each other one way only:
+box <- hpolytope <- zonotope).  The conversions of a box to the higher types are constructors of
+those types, ``HPolytope.from_box(B)`` and ``Zonotope.from_box(B)``; the methods
+:meth:`Box.to_hpolytope`, :meth:`Box.to_zonotope` and :meth:`Box.linear_map` call them through
+the registry of :mod:`.base` (``set_type``), not through an import.  The H-representation of a
+box is exact (:meth:`Box.halfspaces`).
 """
 
 from fractions import Fraction
@@ -12,13 +14,14 @@ import numpy as np
 
 from ..errors import DimensionError, SetError
 from . import exact, rigor
-from .base import ConvexSet, as_directions, as_vector, frozen
+from .base import ConvexSet, as_directions, as_vector, frozen, register_set_type, set_type
 from .lp import Frame
 from .verify import contains_rows
 
 __all__ = ["Box"]
 
 
+@register_set_type
 class Box(ConvexSet):
     """The box ``[lower, upper]`` in ``R^n``; immutable.  A box with ``lower == upper`` in some
     coordinates is flat, not empty; ``lower > upper`` is refused.
@@ -115,6 +118,28 @@ class Box(ConvexSet):
         return np.maximum(np.maximum(rigor.up(self.upper - x0), rigor.up(x0 - self.lower)), 0.0)
 
     # ------------------------------------------------------------------ conversions
+    def to_hpolytope(self):
+        """The exact H-representation, as an :class:`~.hpolytope.HPolytope` (``HPolytope.from_box``)."""
+        return set_type("HPolytope").from_box(self)
+
+    def to_hpolytope_inner(self, margin=0.0):
+        """The same exact H-representation (a box needs no inner rounding)."""
+        return self.to_hpolytope()
+
+    def to_zonotope(self):
+        """A zonotope containing the box (``Zonotope.from_box``: centre and ``diag(radius)``,
+        exact when the float midpoint is exact, else the radius covers its rounding)."""
+        return set_type("Zonotope").from_box(self)
+
+    def linear_map(self, M):
+        """``M B`` as a zonotope: ``Zonotope.from_box(B).linear_map(M)`` (a float construction; see
+        ``linear_map_outer`` for an enclosure of the exact image)."""
+        return self.to_zonotope().linear_map(M)
+
+    def linear_map_outer(self, M):
+        """A zonotope containing the exact ``M B``."""
+        return self.to_zonotope().linear_map_outer(M)
+
     def bounding_box(self):
         return self
 
@@ -179,8 +204,7 @@ class Box(ConvexSet):
         """Box × Box is a box; with another set, an H-polytope (through ``other``'s own type)."""
         if isinstance(other, Box):
             return Box(np.concatenate([self.lower, other.lower]), np.concatenate([self.upper, other.upper]))
-        H = other.to_hpolytope()
-        return type(H).from_box(self).cartesian_product(H)
+        return self.to_hpolytope().cartesian_product(other)
 
     def contains(self, other, tol=0.0):
         """Float point (array) or set membership (sets via their support function), with a slack

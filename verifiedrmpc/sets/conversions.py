@@ -2,8 +2,9 @@
 
 The set types import each other in one direction only: :mod:`.box` (no other type) ←
 :mod:`.hpolytope` (boxes: bounding boxes, ``HPolytope.from_box``) ← :mod:`.zonotope` (boxes
-and H-polytopes: ``Zonotope.from_box``, ``Zonotope.to_hpolytope``).  The generic functions here
-sit above all three, for code that holds "some set" and needs one representation.
+and H-polytopes: ``Zonotope.from_box``, ``Zonotope.to_hpolytope``); a box's own conversion
+methods reach the higher types through the registry of :mod:`.base`.  The generic functions
+here sit above all three, for code that holds "some set" and needs one representation.
 """
 
 from ..errors import DimensionError, SetError

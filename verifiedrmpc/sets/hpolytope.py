@@ -7,7 +7,8 @@ Algorithm choices
   frame units (:mod:`.tolerances`): the same decisions at any scale or offset, for thin sets
   too.  A flat set (lower-dimensional) is not empty; emptiness is LP infeasibility.
 * Support function: an LP (HiGHS) per direction; :meth:`HPolytope.support_upper` bounds it
-  rigorously from the dual (:func:`.lp.verified_max`), about the frame's centre.
+  rigorously from a dual vector (:func:`.lp.dual_bounds`, about the frame's centre): the LP's,
+  or in low dimension the multipliers of the rows active at the maximizing vertex (no LP).
 * Minkowski sum ``P ⊕ Q``: the facet normals come from the hull of the pairwise sums of vertices
   (a float construction; for the low dimensions of this project vertex counts stay small and
   qhull gives the facets directly), the offsets are rigorous upper bounds
@@ -31,7 +32,7 @@ import scipy.spatial
 
 from ..errors import DimensionError, SetError
 from . import exact, rigor
-from .base import ConvexSet, as_directions, as_matrix, as_vector, frozen
+from .base import ConvexSet, as_directions, as_matrix, as_vector, frozen, register_set_type
 from .box import Box
 from .lp import (Frame, chebyshev_lp, dual_bound_exact, dual_bounds, lp_max, polyhedron_frame, verified_max,
                  verified_radius)
@@ -42,6 +43,7 @@ from .verify import contains_rows
 __all__ = ["HPolytope", "convex_hull_vertices"]
 
 
+@register_set_type
 class HPolytope(ConvexSet):
     """The polytope ``{x : A x <= b}``; immutable (attributes ``A``, ``b``)."""
 
@@ -342,14 +344,12 @@ class HPolytope(ConvexSet):
 
     def intersect(self, other):
         """``P ∩ Q``: the rows of both (Q a box: exact; a zonotope: its outer H-representation)."""
-        other_h = other if isinstance(other, HPolytope) else (
-            HPolytope.from_box(other) if isinstance(other, Box) else other.to_hpolytope())
+        other_h = other.to_hpolytope()
         self._check_dim(other_h, "HPolytope.intersect")
         return HPolytope(np.vstack([self.A, other_h.A]), np.concatenate([self.b, other_h.b])).remove_duplicates()
 
     def cartesian_product(self, other):
-        other_h = other if isinstance(other, HPolytope) else (
-            HPolytope.from_box(other) if isinstance(other, Box) else other.to_hpolytope())
+        other_h = other.to_hpolytope()
         return HPolytope(scipy.linalg.block_diag(self.A, other_h.A), np.concatenate([self.b, other_h.b]))
 
     def to_hpolytope(self):
@@ -532,10 +532,12 @@ class HPolytope(ConvexSet):
                 try:
                     hs = scipy.spatial.HalfspaceIntersection(np.hstack([MJ, -rJ[:, None]]), z)
                 except scipy.spatial.QhullError as exc:
-                    raise SetError(f"vertices: qhull failed in the frame of the polytope: {str(exc).splitlines()[0]}") from None
+                    raise SetError("vertices: qhull failed in the frame of the polytope: "
+                                   f"{str(exc).splitlines()[0]}") from None
                 Y = hs.intersections
                 if not np.all(np.isfinite(Y)):
-                    raise SetError("vertices: expected a bounded polytope, found it unbounded (qhull returned a point at infinity)")
+                    raise SetError("vertices: expected a bounded polytope, found it unbounded "
+                                   "(qhull returned a point at infinity)")
             Y = Y[_cluster(Y, VERTEX_MERGE)]
             V = F.center + Y @ F.axes[:, J].T
         self._vertices = frozen(np.asarray(V, dtype=float))

@@ -18,7 +18,8 @@ from .box import Box
 from .conversions import check_set, to_hpolytope_inner, to_zonotope
 from .hpolytope import HPolytope, convex_hull_vertices
 from .lp import lp_max
-from .tolerances import MAX_MIN_RPI_TERMS, MAX_RPI_ITERATIONS, MAX_SPECTRAL_RADIUS, RPI_CONSTRUCTION_MARGIN, RPI_DETERMINED
+from .tolerances import (MAX_MIN_RPI_TERMS, MAX_RPI_ITERATIONS, MAX_SPECTRAL_RADIUS, RPI_CONSTRUCTION_MARGIN,
+                         RPI_DETERMINED)
 from .zonotope import Zonotope
 
 __all__ = ["RPIInfo", "max_rpi", "certify_rpi", "min_rpi_outer", "rpi_alpha", "spectral_radius",

@@ -30,8 +30,8 @@ import scipy.optimize
 from ..errors import SolverError
 from . import rigor
 from .exact import fraction_down, fraction_up
-from .tolerances import (FEASIBLE_PULL_GROWTH, FEASIBLE_PULL_MIN, FEASIBLE_PULL_TRIES, FLAT, FRAME_ROUNDED, LP_FEASIBILITY,
-                         MAX_FRAME_PASSES)
+from .tolerances import (FEASIBLE_PULL_GROWTH, FEASIBLE_PULL_MIN, FEASIBLE_PULL_TRIES, FLAT, FRAME_ROUNDED,
+                         LP_FEASIBILITY, MAX_FRAME_PASSES)
 
 __all__ = ["LPResult", "VerifiedBound", "Frame", "lp_max", "verified_max", "verified_radius",
            "verified_feasible_point", "polyhedron_frame", "dual_bound_exact", "dual_bounds", "exact_dot_lower",

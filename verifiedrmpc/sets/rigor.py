@@ -20,7 +20,8 @@ from ..intervals.rounding import down_array, up_array
 
 __all__ = ["dn", "up", "sum_enclosure", "matvec_enclosure", "abs_upper", "mul_upper",
            "nonneg_sum_upper", "UNIT_ROUNDOFF", "abs_lower", "mul_lower", "interval_matmul",
-           "midpoint_radius", "two_sum", "two_product", "row_norms", "mul_lower_tight", "mul_upper_tight", "add_down", "add_up", "sub_down", "sub_up"]
+           "midpoint_radius", "two_sum", "two_product", "row_norms", "mul_lower_tight", "mul_upper_tight",
+           "add_down", "add_up", "sub_down", "sub_up"]
 
 UNIT_ROUNDOFF = 2.0 ** -53
 _TINY = 5e-324

@@ -21,7 +21,7 @@ import scipy.spatial
 
 from ..errors import SetError
 from . import exact, rigor
-from .base import ConvexSet, as_directions, as_matrix, as_vector, frozen
+from .base import ConvexSet, as_directions, as_matrix, as_vector, frozen, register_set_type
 from .box import Box
 from .hpolytope import HPolytope
 from .lp import Frame, lp_max
@@ -33,6 +33,7 @@ __all__ = ["Zonotope"]
 _DET_BATCH = 100_000          # n-subsets per batch of determinants in volume() (memory, not a tolerance)
 
 
+@register_set_type
 class Zonotope(ConvexSet):
     """A zonotope with centre ``c`` (n,) and generators ``G`` (n, p); immutable.
 
