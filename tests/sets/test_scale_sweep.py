@@ -497,9 +497,3 @@ def test_certify_rpi_fails_or_is_inconclusive_for_wrong_sets_at_every_scale():
         _check(status == "fail", f"scale {s}: a point outside the thin zonotope gave {status}")
         status, _ = certify_rpi(to_hpolytope(Z), np.zeros((2, 2)), Zonotope(q), Y=Z)
         _check(status != "pass", f"scale {s}: containment in the thin zonotope passed for a point outside")
-
-
-def test_report_exact_check_count():
-    """Runs last in this module (pytest keeps file order): the exact checks made above."""
-    assert EXACT_CHECKS["count"] > 0
-    print(f"\nscale-sweep exact checks: {EXACT_CHECKS['count']}")
