@@ -183,7 +183,7 @@ class HPolytope(ConvexSet):
             self._radius = verified_radius(self.A, self.b, frame=F) if F.status == "bounded" else np.inf
         return self._radius
 
-    def _verified_center_radius(self):
+    def verified_center_radius(self):
         """``(x0, R0)``: the frame's centre and a rigorous ``||x - x0||_inf <= R0``."""
         if self._center_radius is None:
             F = self.frame()
@@ -199,7 +199,7 @@ class HPolytope(ConvexSet):
 
     def _verified(self, direction, want_lower=True):
         F = self.frame()
-        x0, R0 = self._verified_center_radius()
+        x0, R0 = self.verified_center_radius()
         return verified_max(direction, self.A, self.b, R0, center=x0, frame=F if F.status == "bounded" else None,
                             interior=self._interior() if want_lower else None, want_lower=want_lower)
 
@@ -226,7 +226,7 @@ class HPolytope(ConvexSet):
     def _vertex_dual_bounds(self, D):
         """Dual bounds from the rows active at the maximizing vertex; NaN where not tight enough."""
         V, active = self._vertex_activity()
-        x0, R0 = self._verified_center_radius()
+        x0, R0 = self.verified_center_radius()
         scores = D @ V.T
         best = np.argmax(scores, axis=1)
         bounds = np.full(D.shape[0], np.nan)
@@ -271,7 +271,7 @@ class HPolytope(ConvexSet):
         bound = self._verified(af)
         if bound.dual is None:
             return None, None
-        x0, R0 = self._verified_center_radius()
+        x0, R0 = self.verified_center_radius()
         hi = dual_bound_exact(a, self.A, self.b, bound.dual, R0, x0)
         same = np.all(self.A == af, axis=1)
         if np.any(same) and all(Fraction(float(v)) == q for v, q in zip(af, a)):

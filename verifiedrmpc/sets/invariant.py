@@ -209,7 +209,7 @@ def _container_rows(C):
     if isinstance(C, Box):
         A, b = C.halfspaces()
         return A, b, None, None
-    A, rows = C._exact_rows()
+    A, rows = C.exact_rows()
     return A, None, rows, C.center
 
 
@@ -236,7 +236,7 @@ def certify_rpi(C, Phi, D, Y=None):
     if Y is not None:
         check_set(Y, "certify_rpi Y", n)
     if isinstance(C, HPolytope):
-        if not np.isfinite(C._verified_center_radius()[1]):
+        if not np.isfinite(C.verified_center_radius()[1]):
             return "inconclusive", {"reason": "no verified bounding radius for C (empty, unbounded or ill-conditioned)"}
     try:
         A, b, rows, center = _container_rows(C)
@@ -354,7 +354,7 @@ def _w_rows(W, what):
     exact normals, lower bounds of the exact offsets), with 0 in the interior of W checked
     exactly (every ``g_i > 0``)."""
     if isinstance(W, Zonotope):
-        A, rows = W._exact_rows()
+        A, rows = W.exact_rows()
         F_lo = np.array([[exact.fraction_down(q) for q in aq] for aq, _ in rows])
         F_hi = np.array([[exact.fraction_up(q) for q in aq] for aq, _ in rows])
         g = [beta for _, beta in rows]

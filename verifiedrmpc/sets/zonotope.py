@@ -117,7 +117,7 @@ class Zonotope(ConvexSet):
         af = np.array([float(v) for v in a])
         return self.center + self.generators @ np.sign(af @ self.generators)
 
-    def _exact_rows(self):
+    def exact_rows(self):
         """Float normals ``A`` and the exact rows ``[(a_i, h(a_i))]`` with ``Z = {a_i . x <= h(a_i)}``
         (facets, and both signs of each affine-hull equation), cached."""
         if self._rows is None:
@@ -303,7 +303,7 @@ class Zonotope(ConvexSet):
         if isinstance(other, ConvexSet):
             self._check_dim(other, "Zonotope.contains")
             try:
-                A = self._exact_rows()[0]
+                A = self.exact_rows()[0]
             except SetError:                                   # too many facets: through the vertices
                 return bool(np.all(self.contains(other.vertices(), tol)))
             return bool(np.all(np.asarray(other.support(A)) <= self.support(A) + slack * np.abs(A).sum(axis=1)))
@@ -329,7 +329,7 @@ class Zonotope(ConvexSet):
         has more candidate facets than :data:`.tolerances.MAX_ZONOTOPE_FACETS`.
         """
         try:
-            A, rows = self._exact_rows()
+            A, rows = self.exact_rows()
         except SetError as exc:
             return "inconclusive", {"reason": str(exc)}
         return contains_rows(A, None, rows, other, self.dim, "Zonotope.contains_verified", center=self.center)
@@ -379,7 +379,7 @@ class Zonotope(ConvexSet):
         """An H-polytope that contains the zonotope: the exact facet normals (and affine-hull
         equations) rounded to floats, each offset the exact support value in that float normal
         rounded up, so the result is the zonotope up to the rounding of its normals."""
-        A, _ = self._exact_rows()
+        A, _ = self.exact_rows()
         b = np.array([exact.fraction_up(self.support_bounds_exact(exact.fractions_of(a))[1]) for a in A])
         return HPolytope._with_frame(A, b, self.frame())
 
@@ -402,7 +402,7 @@ class Zonotope(ConvexSet):
         SetError
             A flat zonotope whose affine hull no float H-representation describes exactly.
         """
-        A, rows = self._exact_rows()
+        A, rows = self.exact_rows()
         B = self.bounding_box()
         c0, r = B.center_radius_outer()
         c0q = exact.fractions_of(c0)
