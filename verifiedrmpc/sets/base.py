@@ -7,8 +7,18 @@ Every set type (:class:`~.box.Box`, :class:`~.zonotope.Zonotope`,
   direction ``(n,)`` or many ``(k, n)`` (float values, for constructions);
 * ``support_upper(d)`` / ``support_lower(d)``: rigorous bounds of the same (outward
   rounding; the values a certificate or a constraint tightening may rely on);
-* ``bounding_box()``, ``contains(point_or_set)``, ``to_hpolytope()``, ``linear_map(M)``,
-  ``minkowski_sum(other)``, ``vertices()``, ``volume()``.
+  ``support_upper_interval(d_lo, d_hi)``: a rigorous bound over a box of directions;
+* ``support_bounds_exact(a)``: rigorous bounds, as Fractions, for an exact rational direction
+  (exact values for boxes and zonotopes), and ``radius_about(x0)``: rigorous per-coordinate
+  distances from ``x0`` — what :mod:`.verify` needs to decide a containment;
+* ``bounding_box()``, ``bounding_box_outer()``, ``contains(point_or_set)`` (float),
+  ``contains_verified(point_or_set)`` (rigorous: pass | fail | inconclusive),
+  ``minkowski_sum(other)``, ``pontryagin_difference(other)``, ``intersect(other)``,
+  ``scale(factor)`` (``factor * S`` about the origin for every type), ``vertices()``,
+  ``volume()``, ``is_empty()``, ``is_bounded()``;
+* ``linear_map(M)``, ``to_hpolytope()`` (and for boxes ``to_zonotope()``).  The types import
+  each other one way only (box <- hpolytope <- zonotope); a box's upward conversions reach the
+  higher types through :func:`set_type` (see also :mod:`.conversions`).
 
 From these the generic operations follow: ``H ⊖ S`` needs only ``S.support_upper``.
 """
@@ -17,7 +27,7 @@ import numpy as np
 
 from ..errors import DimensionError
 
-__all__ = ["ConvexSet", "as_matrix", "as_vector", "as_directions"]
+__all__ = ["ConvexSet", "as_matrix", "as_vector", "as_directions", "register_set_type", "set_type"]
 
 
 def as_matrix(value, name, rows=None, cols=None):
@@ -60,6 +70,24 @@ def as_directions(d, n):
 def frozen(arr):
     arr.setflags(write=False)
     return arr
+
+
+#: The set types by name, filled as their modules load (``register_set_type``).  A lower type
+#: reaches a higher one through this table, never through an import, so the modules import each
+#: other one way only (box <- hpolytope <- zonotope) while ``Box.to_hpolytope()`` still works.
+_SET_TYPES = {}
+
+
+def register_set_type(cls):
+    """Class decorator: make a set type reachable by name from the lower types."""
+    _SET_TYPES[cls.__name__] = cls
+    return cls
+
+
+def set_type(name):
+    """The registered set type ``name`` (every type is registered once ``verifiedrmpc.sets`` is
+    imported, which importing any of its modules does)."""
+    return _SET_TYPES[name]
 
 
 class ConvexSet:
