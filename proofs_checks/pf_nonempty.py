@@ -2,9 +2,9 @@
 origin in its interior; and the stored P_f lies inside ``C_p ⊖ D_N Ŵ_max`` (each row's offset at
 most C_p's minus a rigorous upper bound of the disturbance's support)."""
 
-import numpy as np
+from fractions import Fraction
 
-from verifiedrmpc.sets import rigor
+import numpy as np
 
 from .base import claim
 from .cp_invariant import disturbance
@@ -21,9 +21,12 @@ def check(ctx):
     if P.A.shape != C.A.shape or np.any(P.A != C.A):
         return claim(ID, "inconclusive", "rigorous", "P_f does not have C_p's rows")
     h = np.asarray(disturbance(ctx).support_upper(C.A), dtype=float)
-    if not np.all(P.b <= rigor.dn(C.b - h)):
-        return claim(ID, "fail", "rigorous", "a row of P_f is looser than C_p ⊖ D_N Ŵ_max",
-                     witness={"row": int(np.argmax(P.b - (C.b - h)))})
+    # exact comparison: b_P + (an upper bound of the support) <= b_C, in rational arithmetic
+    loose = [i for i in range(len(P.b)) if Fraction(float(P.b[i])) + Fraction(float(h[i])) > Fraction(float(C.b[i]))]
+    if loose:
+        return claim(ID, "inconclusive", "rigorous", f"row {loose[0] + 1} of P_f is not proved inside C_p ⊖ D_N Ŵ_max "
+                                                     "(its offset plus a rigorous bound of the disturbance's support "
+                                                     "exceeds C_p's offset)")
     center, r = P.chebyshev_ball()
     if center is None:
         return claim(ID, "inconclusive", "rigorous", "no Chebyshev ball of P_f was found")
