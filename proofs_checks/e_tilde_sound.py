@@ -53,6 +53,47 @@ def check(ctx):
         return claim(ID, "pass", "rigorous",
                      f"Ẽ_max contains the recomputed Ẽ(hull Ω) ⊕ [−r̄, r̄] (remainder included) and 0; "
                      f"support in ±e_i up to {np.round(stored.support(np.eye(n)), 6).tolist()}")
+    witness = _witness(ctx, stored, omega)
+    if witness is not None:
+        return claim(ID, "fail", "rigorous", "a true error T(x+e) − T(x) (x in Ω, e in E, 200-bit value) lies outside "
+                                              "Ẽ_max: beyond its exact support in the witness direction", witness)
     return claim(ID, "inconclusive", "rigorous",
                  "the stored Ẽ_max does not provably contain the recomputed enclosure" if not contains
                  else "0 is not provably inside Ẽ_max")
+
+
+def _witness(ctx, stored, omega, samples=64, seed=0):
+    """A point x of Ω (T(x) verified in Z), an error e at a vertex of E and a direction d with
+    ``d · (T(x+e) − T(x)) > h_{Ẽ_max}(d)`` — the left side at 200 bits, the right side exact."""
+    import itertools
+
+    import mpmath
+    import sympy
+
+    from ._regions import z_member
+    n = ctx.model.n
+    member = z_member(ctx)
+    T = sympy.lambdify(ctx.lin.states, list(ctx.lin.T), "mpmath")
+    rng = np.random.default_rng(seed)
+    lo, hi = np.asarray(omega.lower), np.asarray(omega.upper)
+    Elo, Ehi = np.asarray(ctx.model.E_lo_inner), np.asarray(ctx.model.E_hi_inner)
+    dirs = np.vstack([np.eye(n), -np.eye(n), stored.generators.T[:n], -stored.generators.T[:n]])
+    corners = list(itertools.product([0, 1], repeat=n))
+    with mpmath.workprec(200):
+        for k in range(samples):
+            x = lo + (hi - lo) * (np.array(corners[k % len(corners)]) if k < len(corners) else rng.random(n))
+            if not member(list(x)):
+                continue
+            e = np.where(np.array(corners[(3 * k + 1) % len(corners)]) == 1, Ehi, Elo)
+            xm = [mpmath.mpf(float(v)) for v in x]
+            em = [mpmath.mpf(float(v)) for v in e]
+            z1 = T(*[a + b for a, b in zip(xm, em)])
+            z0 = T(*xm)
+            zt = [a - b for a, b in zip(z1, z0)]
+            for d in dirs:
+                value = sum(mpmath.mpf(float(di)) * zi for di, zi in zip(d, zt))
+                bound = stored.support_exact(d)
+                if value > mpmath.mpf(bound.numerator) / bound.denominator:
+                    return {"x": [float(v) for v in x], "e": [float(v) for v in e], "direction": [float(v) for v in d],
+                            "value": mpmath.nstr(value, 20), "support": float(bound)}
+    return None
