@@ -48,7 +48,7 @@ def check(ctx):
     # where the two agree exactly nothing is added; elsewhere the sum is rounded up
     need = np.where(exact, rho2, rigor.up(extra + rho2))
     contains = bool(np.all(need <= rho))
-    zero_in = bool(np.all(np.abs(stored.center) <= rho))
+    zero_in = _contains_zero(stored.center, GE, rho)
     if contains and zero_in:
         return claim(ID, "pass", "rigorous",
                      f"Ẽ_max contains the recomputed Ẽ(hull Ω) ⊕ [−r̄, r̄] (remainder included) and 0; "
@@ -60,6 +60,16 @@ def check(ctx):
     return claim(ID, "inconclusive", "rigorous",
                  "the stored Ẽ_max does not provably contain the recomputed enclosure" if not contains
                  else "0 is not provably inside Ẽ_max")
+
+
+def _contains_zero(c, GE, rho):
+    """Rigorous ``0 ∈ {c + G_E ξ + diag(ρ) η : |ξ|, |η| <= 1}``: a float ξ with |ξ| <= 1 (least
+    squares for ``G_E ξ = −c``, clipped), then ``|c + G_E ξ| <= ρ`` with outward rounding (η
+    takes up the rest)."""
+    xi = np.clip(np.linalg.lstsq(GE, -c, rcond=None)[0], -1.0, 1.0)
+    # c + G_E ξ enclosed as one product: the diagonal columns add c (c_i times 1)
+    lo, hi = rigor.matvec_enclosure(np.hstack([GE, np.diag(c)]), np.concatenate([xi, np.ones(len(c))]))
+    return bool(np.all(np.maximum(np.abs(lo), np.abs(hi)) <= rho))
 
 
 def _witness(ctx, stored, omega, samples=64, seed=0):

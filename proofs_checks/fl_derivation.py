@@ -3,7 +3,8 @@
 * symbolically, ``M (f + G u(x, v)) ≡ A_c T + B_c v`` (the closed loop is the Brunovsky chain);
 * ``R(x)`` nonsingular on a box containing ``Ω ⊕ E`` and the one-period tube from Ω;
 * ``T`` injective on a box containing ``X ⊕ E`` and the tube (a regular interval Jacobian);
-* a closed-form ``T⁻¹`` is the right branch there.
+* a closed-form ``T⁻¹`` is the right branch there;
+* the equilibrium the controller regulates to, ``x_e = 0``, has ``T(0) = 0`` and ``f(0) = 0``.
 """
 
 import numpy as np
@@ -11,7 +12,8 @@ import sympy
 
 from verifiedrmpc.errors import LinearizationError
 from verifiedrmpc.reach.boxes import box_add, box_hull
-from verifiedrmpc.reach.regularity import decoupling_regularity, inverse_branch_check, jacobian_regularity
+from verifiedrmpc.reach.regularity import (decoupling_regularity, equilibrium_check, inverse_branch_check,
+                                           jacobian_regularity)
 from verifiedrmpc.symbolic.linearization import is_identically_zero
 
 from .base import claim
@@ -72,6 +74,10 @@ def check(ctx):
     if failed:
         return claim(ID, "fail", "rigorous", "M (f + G u(x, v)) differs from A_c T + B_c v: " + "; ".join(failed),
                      witness={"identities": failed})
+    eq = equilibrium_check(plant, lin)
+    if eq["status"] != "pass":
+        return claim(ID, "fail" if eq["status"] == "fail" else "inconclusive", "rigorous",
+                     f"the equilibrium x_e = 0 the controller regulates to: {eq['detail']}", eq.get("witness"))
     if undecided:
         return claim(ID, "inconclusive", "rigorous", "SymPy could not decide: " + "; ".join(undecided))
     missing = ctx.missing("Omega_E", "intersample_tube", "injectivity_box")

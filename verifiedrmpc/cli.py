@@ -56,7 +56,7 @@ def _parser():
     s.add_argument("--steps", type=_positive, default=80, metavar="K", help="control steps (default 80)")
     s.add_argument("--noise", default="adversarial", metavar="S",
                    help="estimation-error strategy: uniform, vertex, bang-bang, bias, adversarial (default)")
-    s.add_argument("--seed", type=int, default=1, metavar="N", help="random seed (default 1)")
+    s.add_argument("--seed", type=_seed, default=1, metavar="N", help="random seed, >= 0 (default 1)")
     s.add_argument("--json", metavar="FILE", help="write the trace as JSON")
     c = sub.add_parser("certify", help="certify a plant: rigorous claims, adversarial campaign, JSON certificate "
                                        "and HTML report")
@@ -66,7 +66,7 @@ def _parser():
     c.add_argument("--html", metavar="FILE", help="report path (default reports/<plant>.html)")
     c.add_argument("--runs", type=_positive, default=64, metavar="R", help="campaign runs (default 64)")
     c.add_argument("--steps", type=_positive, default=100, metavar="K", help="steps per run (default 100)")
-    c.add_argument("--seed", type=int, default=0, metavar="N", help="campaign seed (default 0)")
+    c.add_argument("--seed", type=_seed, default=0, metavar="N", help="campaign seed, >= 0 (default 0)")
     c.add_argument("--workers", type=_positive, default=None, metavar="W",
                    help="parallel worker processes (default: all cores)")
     c.add_argument("--scheduler", metavar="ADDRESS", help="run the campaign on this Dask scheduler")
@@ -75,8 +75,18 @@ def _parser():
     t = sub.add_parser("tune", help="search LQR weights for margin and print a [controller] block")
     t.add_argument("plant", help="embedded plant name or path to a TOML plant file")
     t.add_argument("--candidates", type=_positive, default=48, metavar="C", help="weight candidates (default 48)")
-    t.add_argument("--seed", type=int, default=0, metavar="N", help="random seed (default 0)")
+    t.add_argument("--seed", type=_seed, default=0, metavar="N", help="random seed, >= 0 (default 0)")
     return p
+
+
+def _seed(text):
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, found {text!r}") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"expected a non-negative integer, found {value}")
+    return value
 
 
 def _positive(text):
@@ -326,6 +336,8 @@ def _cmd_certify(args, out):
     plant = load_plant(args.plant)
     json_path = args.json or os.path.join("reports", f"{plant.name}.json")
     html_path = args.html or os.path.join("reports", f"{plant.name}.html")
+    if os.path.abspath(json_path) == os.path.abspath(html_path):
+        raise UsageError(f"--json and --html name the same file {json_path}: the report would overwrite the certificate")
     for path, default in ((json_path, args.json is None), (html_path, args.html is None)):
         if default:
             os.makedirs(os.path.dirname(path), exist_ok=True)

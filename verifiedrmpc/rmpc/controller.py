@@ -38,7 +38,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ReachError, VerifiedRMPCError
+from ..errors import DimensionError, ReachError, VerifiedRMPCError
 from ..reach.boxes import box_hull, box_intersect
 from ..reach.chain import chain_lists
 from ..reach.error_sets import error_sets_batch, support_bounds_batch
@@ -152,8 +152,9 @@ class Controller:
     def _z_hat(self, x_hat):
         lo, hi = self.model.T.natural(list(x_hat), list(x_hat))
         lo, hi = np.asarray(lo), np.asarray(hi)
-        z = lo + 0.5 * (hi - lo)
-        err = rigor.up(np.maximum(hi - z, z - lo))
+        with np.errstate(invalid="ignore", over="ignore"):      # a non-finite estimate: not ok below
+            z = lo + 0.5 * (hi - lo)
+            err = rigor.up(np.maximum(hi - z, z - lo))
         return z, bool(np.all(err <= self.r_bar))
 
     def _error_supports(self, boxes):
@@ -289,7 +290,7 @@ class Controller:
         """One step of Algorithm 1; returns ``(u, info)`` (``u`` None only when no verified input
         exists, see the module docstring)."""
         t_start = time.perf_counter()
-        x_hat = [float(v) for v in x_hat]
+        x_hat = self._estimate(x_hat)
         k = self.k
         events = []
         z_hat, z_ok = self._z_hat(x_hat)
@@ -355,6 +356,10 @@ class Controller:
             self._remember(plan, z_hat, chain, WZ, WV, EZ, Vboxes, k)
         else:
             source = "none"
+            # no verified input was applied: what the plant got is unknown, so nothing of this
+            # history (reach sets, plan, support values, input boxes) may be used again
+            self._forget()
+            events.append("no verified input: the history is reset (the next step starts afresh)")
         self.k += 1
         info = StepInfo(k=k, z_hat=z_hat, v=None if plan is None else plan[0], u=u, source=source,
                         qp_status=qp_status, feasible=feasible, fallback=source in ("fallback", "vertex_plans"),
@@ -362,6 +367,23 @@ class Controller:
                         V=Vboxes, check=result, events=events, step_time_s=time.perf_counter() - t_start,
                         qp_time_s=qp_time, reach_time_s=reach_time, plan=plan)
         return u, info
+
+    def _estimate(self, x_hat):
+        """The estimate as n floats (NaN and inf pass: they lead to no verified input)."""
+        try:
+            values = [float(v) for v in x_hat]
+        except (TypeError, ValueError):
+            raise DimensionError(f"Controller.step: expected an estimate of {self.n} numbers, found "
+                                 f"{type(x_hat).__name__} {x_hat!r}"[:200]) from None
+        if len(values) != self.n:
+            raise DimensionError(f"Controller.step: expected an estimate of {self.n} numbers, found {len(values)}")
+        return values
+
+    def _forget(self):
+        """Drop the history but keep the step counter (absolute times stay consistent)."""
+        k = self.k
+        self.reset()
+        self.k = k
 
     def _remember(self, plan, z_hat, chain, WZ, WV, EZ, Vboxes, k):
         self.prev_plan = plan

@@ -29,13 +29,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..errors import ReachError, VerifiedRMPCError
+from ..errors import LinearizationError, ReachError, SolverError, VerifiedRMPCError
 from ..reach import audit_w, check_w, compile_plant, error_set, inner_input_box, r_bar_bound
 from ..reach.audit import u_rounding_bound
 from ..reach.boxes import box_add, box_hull
 from ..reach.inputs import inner_input_lists, _range
 from ..reach.model import constant_enclosure, set_box
-from ..reach.regularity import decoupling_regularity, inverse_branch_check, jacobian_regularity
+from ..reach.regularity import decoupling_regularity, equilibrium_check, inverse_branch_check, jacobian_regularity
 from ..sets import Box, HPolytope, Zonotope, max_rpi, rigor
 from ..sets.tolerances import MAX_SPECTRAL_RADIUS
 from .design import linear_design
@@ -350,7 +350,11 @@ def design(plant, backend="fast", progress=None, z=None):
     Q = _float_matrix(plant.Q)
     Rw = _float_matrix(plant.R)
     K_cfg = None if plant.K is None else _float_matrix(plant.K)
-    ld = linear_design(lin, Q, Rw, N, K=K_cfg)
+    try:
+        ld = linear_design(lin, Q, Rw, N, K=K_cfg)
+    except (np.linalg.LinAlgError, SolverError) as exc:
+        raise LinearizationError(f"{plant.source}: controller: no terminal weight or gain for these Q, R, K "
+                                 f"({exc}); the closed loop A + BK must be stable") from None
     rho = float(np.max(np.abs(np.linalg.eigvals(ld.A + ld.B @ ld.K))))
     info["spectral_radius"] = rho
     data = tightening_data(lin.A, lin.B, ld.K, N)
@@ -363,6 +367,10 @@ def design(plant, backend="fast", progress=None, z=None):
     def refuse(reason):
         reasons.append(reason)
 
+    eq = equilibrium_check(plant, lin)
+    checks["equilibrium"] = eq
+    if eq["status"] != "pass":
+        refuse(f"the equilibrium x_e = 0: {eq['detail']}")
     if not rho < MAX_SPECTRAL_RADIUS:
         refuse(f"A + BK is not stable enough: spectral radius {rho:.6g} (need < {MAX_SPECTRAL_RADIUS})")
 

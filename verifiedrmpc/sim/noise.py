@@ -91,7 +91,11 @@ def _polytope_vertices(spec):
     from ..sets import HPolytope
     A = np.array([[float(a) for a in row] for row in spec.A])
     b_in = np.array([constant_enclosure(v)[0] for v in spec.b])
-    V = HPolytope(A, b_in).vertices() * (1.0 - _SHRINK)
+    from ..errors import SetError
+    try:
+        V = HPolytope(A, b_in).vertices() * (1.0 - _SHRINK)
+    except SetError:              # a flat or degenerate E: only its centre 0 is drawn
+        return np.zeros((1, A.shape[1]))
     def exact(e):
         return Fraction(int(e.p), int(e.q)) if getattr(e, "is_Rational", False) else None
     A_ex = [[exact(a) for a in row] for row in spec.A]
