@@ -332,7 +332,10 @@ class Controller:
                     events.append(f"QP plan failed the rigorous check at {chk.worst} (slack {chk.min_slack:.3g})")
             else:
                 events.append(f"QP status {res.status}")
-        if plan is None:
+        finite = bool(np.all(np.isfinite(z_hat)))
+        if not finite:
+            events.append("the estimate is not finite: no plan can be checked")
+        if plan is None and finite:
             cand = None
             if self.prev_plan is not None:
                 cand, src = self._candidate(z_hat), "fallback"
