@@ -1,0 +1,1 @@
+"""Tests of the certifier's claims (``proofs_checks/``) and of the certificate."""
