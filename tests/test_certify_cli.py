@@ -234,6 +234,14 @@ def test_there_are_at_least_24_hostile_files():
     assert sum(MARKER in text for text in HOSTILE.values()) >= 12       # that many try to run code
 
 
+@pytest.mark.parametrize("payload", [_TOUCH, _OPEN + ".close()"], ids=["pathlib touch", "open"])
+def test_the_marker_detects_execution(payload, tmp_path):
+    """The side effect the hostile-file tests watch for does happen when a payload is run."""
+    marker = tmp_path / MARKER
+    eval(payload.replace(MARKER, str(marker)))          # noqa: S307 - the control experiment
+    assert marker.exists()
+
+
 @pytest.mark.parametrize("label", list(HOSTILE))
 def test_hostile_plant_file_exits_2_with_one_line_and_nothing_executed(label, tmp_path, monkeypatch, capsys,
                                                                        design_calls):

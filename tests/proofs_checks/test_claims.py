@@ -240,8 +240,8 @@ def _simulated_mismatch(design, x, e, u):
     A, B = exact_matrix(lin.A), exact_matrix(lin.B)
     z1, z0, v = T(states[-1]), T(x), q(x_hat + list(u))
     with mpmath.workprec(PREC_BITS):
-        w = [z1[i] - sum(mp_of(A[i][j]) * z0[j] for j in range(lin.n)) - sum(mp_of(B[i][j]) * v[j] for j in range(lin.m))
-             for i in range(lin.n)]
+        w = [z1[i] - sum(mp_of(A[i][j]) * z0[j] for j in range(lin.n))
+             - sum(mp_of(B[i][j]) * v[j] for j in range(lin.m)) for i in range(lin.n)]
     return w, err
 
 
@@ -552,7 +552,8 @@ def _never_pass_cases():
     n = m.lin.n
     tiny_W = HPolytope(np.vstack([np.eye(n), -np.eye(n)]), np.full(2 * n, 1e-9))
     cases = {
-        "intersample: Ω widened x3 (outer tube leaves X)": (intersample, _with_sets(m, Omega=_scaled(m.sets["Omega"], 3)), {}),
+        "intersample: Ω widened x3 (outer tube leaves X)": (intersample, _with_sets(
+            m, Omega=_scaled(m.sets["Omega"], 3)), {}),
         "pf_nonempty: P_f beyond C_p ⊖ D_N Ŵ_max": (pf_nonempty, _with_sets(m, P_f=HPolytope(P.A, P.b + 1.0)), {}),
         "e_tilde_sound: Ẽ_max of another structure": (e_tilde_sound, _with_sets(m, E_tilde_max=Zonotope(
             E.center, np.asarray(E.generators)[:, :n])), {}),
