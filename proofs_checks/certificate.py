@@ -49,9 +49,13 @@ def provenance(plant, backend, seed, argv=None):
 
 def verdict_of(claims, semantics):
     """``certified`` when every claim passes (``not_applicable`` aside), else ``refused``."""
-    ok = all(c["status"] in ("pass", "not_applicable") for c in claims)
+    def accepted(c):
+        # not_applicable is allowed only where the semantics make a claim moot: intersample, sampled
+        return c["status"] == "pass" or (c["status"] == "not_applicable" and c["id"] == "intersample"
+                                          and semantics == "sampled")
+    blocking = [c["id"] for c in claims if not accepted(c)]
+    ok = not blocking
     verdict = "certified" if ok else "refused"
-    blocking = [c["id"] for c in claims if c["status"] not in ("pass", "not_applicable")]
     when = "at all times (between samples too)" if semantics == "continuous" else "at the sampling instants"
     text = (f"certified: every claim holds; constraints hold {when}" if ok else
             f"refused: {', '.join(blocking)} did not pass")

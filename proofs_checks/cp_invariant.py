@@ -48,6 +48,11 @@ def check(ctx):
     status, detail = certify_rpi(C, mid, D, Y)
     text = (f"{C.n_constraints} facets; Φ C_p ⊕ D_N Ŵ_max ⊆ C_p and C_p ⊆ Y: {status} "
             f"(smallest verified margin {detail.get('min_margin_lower_bound', float('nan')):.3g})")
-    return claim(ID, status, "rigorous", text, detail.get("witness") if status == "fail" else None)
+    witness = None
+    if status == "fail":
+        witness = detail.get("witness") or (detail.get("containment") or {}).get("witness")
+        if witness is None:
+            status = "inconclusive"             # no re-checkable point: not a refutation
+    return claim(ID, status, "rigorous", text, witness)
 
 

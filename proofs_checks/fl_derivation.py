@@ -91,7 +91,9 @@ def check(ctx):
     XE = box_add(list(XE[0]), list(XE[1]), list(d.sets["E"].lower), list(d.sets["E"].upper))
     big = box_hull(*XE, list(tube.lower), list(tube.upper))
     if not (np.all(np.asarray(inj.lower) <= big[0]) and np.all(np.asarray(inj.upper) >= big[1])):
-        return claim(ID, "fail", "rigorous", "the design's injectivity box does not contain X ⊕ E and the tube")
+        # the regions the method uses are not covered: nothing about T is proved there
+        return claim(ID, "inconclusive", "rigorous", "the design's injectivity box does not contain X ⊕ E and the "
+                                                     "tube, so T's injectivity there is not established")
     box = (np.asarray(inj.lower), np.asarray(inj.upper))
     parts = {"R": decoupling_regularity(lin, r_box, backend=ctx.backend),
              "T": jacobian_regularity(lin, box, backend=ctx.backend),

@@ -19,6 +19,17 @@ from .base import claim
 ID = "initial_feasibility"
 
 
+def _outside_b0(ctx, X0, B0):
+    """A corner x of X0 whose rigorous point enclosure of T(x) lies outside B0 in a coordinate."""
+    for corner in itertools.product(*zip(X0.lower, X0.upper)):
+        x = [float(v) for v in corner]
+        tlo, thi = ctx.model.T.natural(x, x)
+        for i, (a, b) in enumerate(zip(tlo, thi)):
+            if a > B0[1][i] or b < B0[0][i]:
+                return {"x": x, "coordinate": i, "T_lower": a, "T_upper": b, "B0": [B0[0][i], B0[1][i]]}
+    return None
+
+
 def check(ctx):
     d = ctx.design
     if ctx.missing("X0", "P_f", "V_inner_global") or d.glob is None:
@@ -31,7 +42,11 @@ def check(ctx):
     lo, hi = image_hull(ctx.model, *box_add(list(X0.lower), list(X0.upper), list(ctx.model.E_lo), list(ctx.model.E_hi)))
     lo, hi = box_add(lo, hi, [-r for r in r_bar], r_bar)
     if not (np.all(np.asarray(B0[0]) <= lo) and np.all(np.asarray(B0[1]) >= hi)):
-        return claim(ID, "fail", "rigorous", "B0 does not contain T(X0 ⊕ E) ⊕ [−r̄, r̄]")
+        witness = _outside_b0(ctx, X0, B0)
+        if witness is not None:
+            return claim(ID, "fail", "rigorous", "B0 does not contain T(X0 ⊕ E): T at a point of X0 lies outside it",
+                         witness)
+        return claim(ID, "inconclusive", "rigorous", "B0 is not proved to contain T(X0 ⊕ E) ⊕ [−r̄, r̄]")
     Z, V = d.sets["Z"], d.sets["V_inner_global"]
     g_state, v_lo, v_hi = _global_rows(d.data, d.glob, (list(Z.lower), list(Z.upper)),
                                        (list(V.lower), list(V.upper)), float(d.controller["mu"]))

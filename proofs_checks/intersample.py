@@ -68,6 +68,6 @@ def _witness(ctx, samples=48, seed=0):
                 tlo, thi = tube_piece(model, list(x), list(x), u, u, max(a, 0.0), b, *B)
                 for i in range(n):
                     if tlo[i] > Xhi[i] or thi[i] < Xlo[i]:
-                        return {"x": [float(v) for v in x], "u": u, "time": [a, b], "coordinate": i + 1,
+                        return {"x": [float(v) for v in x], "u": u, "time": [a, b], "coordinate": i,
                                 "state_lower": tlo, "state_upper": thi}
     return None

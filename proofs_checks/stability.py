@@ -16,9 +16,10 @@ def check(ctx):
     missing = [r for r in runs if r.get("stability_entry_step") is None]
     if missing:
         r = missing[0]
+        witness = (ctx.campaign.get("witnesses") or {}).get("stability") or {
+            "run": r.get("index"), "seed": r.get("seed"), "strategy": r.get("strategy")}
         return claim(ID, "fail", "empirical", f"{len(missing)} run(s) did not enter proj_z(C_p) and stay",
-                     {"run": r.get("index"), "seed": r.get("seed"), "strategy": r.get("strategy")},
-                     entry_steps=entries)
+                     witness, entry_steps=entries)
     worst = max(entries) if entries else None
     return claim(ID, "pass", "empirical", f"every run entered proj_z(C_p) and stayed; latest entry at step {worst}",
                  entry_steps=entries)

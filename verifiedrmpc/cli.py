@@ -253,7 +253,8 @@ def _cmd_derive(args, out):
 
 
 def _progress_printer():
-    """Stage messages on standard error (one line each) when it is a terminal or CI wants logs."""
+    """Stage messages on standard error, one line each (errors are the one line starting with
+    ``verifiedrmpc: error:``)."""
     def say(text):
         print(f"  {text}", file=sys.stderr, flush=True)
     return say
@@ -339,9 +340,12 @@ def _cmd_certify(args, out):
     if os.path.abspath(json_path) == os.path.abspath(html_path):
         raise UsageError(f"--json and --html name the same file {json_path}: the report would overwrite the certificate")
     for path, default in ((json_path, args.json is None), (html_path, args.html is None)):
+        if not default:
+            _check_output_path(path)           # every given path first: nothing is created on bad input
+    for path, default in ((json_path, args.json is None), (html_path, args.html is None)):
         if default:
             os.makedirs(os.path.dirname(path), exist_ok=True)
-        _check_output_path(path)
+            _check_output_path(path)
     if args.scheduler:
         try:
             import distributed  # noqa: F401
@@ -352,7 +356,7 @@ def _cmd_certify(args, out):
     try:
         cert = certify(plant, runs=args.runs, steps=args.steps, seed=args.seed, workers=args.workers,
                        scheduler=args.scheduler, backend=args.backend, progress=_progress_printer(),
-                       argv=["verifiedrmpc"] + list(sys.argv[1:]))
+                       argv=["verifiedrmpc"] + list(args.argv))
     except CampaignError as exc:
         print(f"verifiedrmpc: error: the campaign failed, no certificate was written: {_one_line(exc)}", file=sys.stderr)
         return EXIT_INTERNAL
@@ -389,7 +393,9 @@ def main(argv=None, out=None):
     out = out or sys.stdout
     try:
         parser = _parser()
+        argv = list(sys.argv[1:] if argv is None else argv)
         args = parser.parse_args(argv)
+        args.argv = argv
         if args.command is None:
             parser.print_help(out)
             raise UsageError(f"no command given (expected one of {', '.join(COMMANDS)}; see the help above)")
