@@ -24,7 +24,7 @@ from verifiedrmpc.intervals import interval_function  # noqa: E402
 ALL_KEYS = [
     "online_step_ms", "online_step_p99_ms", "qp_solve_ms", "reach_sets_ms",
     "baseline_cvxpy_rebuild_ms", "speedup_vs_cvxpy_rebuild", "interval_speedup_fast_vs_mpmath",
-    "interval_call_us", "max_rpi_s", "offline_design_s", "certify_default_s",
+    "interval_call_us", "interval_call_both_us", "max_rpi_s", "offline_design_s", "certify_default_s",
     "reach_overestimation", "e_tilde_overestimation", "w_sound_overestimation",
 ]
 PENDING = {
@@ -84,31 +84,56 @@ def bench_interval_speedup(quick):
     return metric(ratio, "x", baseline=t_ref, ratio=ratio, notes=notes)
 
 
+def _interval_call_boxes():
+    lo, hi = _random_boxes(64, seed=1)
+    return [list(map(float, r)) for r in lo], [list(map(float, r)) for r in hi]
+
+
+def _per_call_us(f, lo, hi, reps):
+    """Median over 10 blocks of the time per call of ``f`` on the 64 boxes in turn."""
+    samples = []
+    for block in range(10):
+        t0 = time.perf_counter()
+        for i in range(reps // 10):
+            j = i & 63
+            f(lo[j], hi[j])
+        samples.append((time.perf_counter() - t0) / (reps // 10) * 1e6)
+    return statistics.median(samples)
+
+
 def bench_interval_call(quick):
     """Latency of one fast enclosure of b(x) on one small box (the online controller's call)."""
     lin = vr.linearize(vr.load_plant("manipulator"))
     fn = interval_function(lin.b, lin.states)
-    lo, hi = _random_boxes(64, seed=1)
-    lo = [list(map(float, r)) for r in lo]
-    hi = [list(map(float, r)) for r in hi]
+    lo, hi = _interval_call_boxes()
     reps = 2000 if quick else 20000
-
-    def per_call_us(f, reps):
-        samples = []
-        for block in range(10):
-            t0 = time.perf_counter()
-            for i in range(reps // 10):
-                j = i & 63
-                f(lo[j], hi[j])
-            samples.append((time.perf_counter() - t0) / (reps // 10) * 1e6)
-        return statistics.median(samples)
-
-    natural = per_call_us(fn.natural_box, reps)
-    both = per_call_us(fn.enclose_box, reps)
-    ref = per_call_us(lambda a, b: fn.reference_box(a, b, form="natural"), max(200, reps // 50))
-    notes = (f"natural form on one box, median of 10 blocks; natural+mean-value intersected: {both:.1f} us; "
-             f"baseline = mpmath reference natural form on the same boxes ({ref:.0f} us)")
+    natural = _per_call_us(fn.natural_box, lo, hi, reps)
+    ref = _per_call_us(lambda a, b: fn.reference_box(a, b, form="natural"), lo, hi, max(200, reps // 50))
+    notes = (f"natural form on one box, median of 10 blocks; baseline = mpmath reference natural form on "
+             f"the same boxes ({ref:.0f} us)")
     return metric(natural, "us", baseline=ref, ratio=ref / natural, notes=notes)
+
+
+def bench_interval_call_both(quick):
+    """Latency of the one-box natural ∩ mean-value enclosure of b(x), on the boxes of interval_call_us.
+
+    ``ratio`` is this time over the natural form's, measured in alternating blocks in the same
+    run (goal <= 2.2; codac 2.1.2's natural ∩ centred form over its natural form: 2.15).
+    """
+    lin = vr.linearize(vr.load_plant("manipulator"))
+    fn = interval_function(lin.b, lin.states)
+    lo, hi = _interval_call_boxes()
+    fn.enclose_box(lo[0], hi[0])               # compile the derivative program
+    reps = 2000 if quick else 20000
+    both, natural = [], []
+    for _ in range(5):                         # alternate, so that both see the same load
+        natural.append(_per_call_us(fn.natural_box, lo, hi, reps // 5))
+        both.append(_per_call_us(fn.enclose_box, lo, hi, reps // 5))
+    b, n = statistics.median(both), statistics.median(natural)
+    notes = (f"natural and mean-value forms intersected on one box (fused box/centre pass, "
+             f"{fn.derivative_mode}-mode derivative program); natural form {n:.2f} us in the same "
+             f"alternating run; ratio = both / natural (goal <= 2.2)")
+    return metric(b, "us", baseline=n, ratio=b / n, notes=notes)
 
 
 def bench_max_rpi(quick):
@@ -140,6 +165,7 @@ def run(quick=False):
     results["max_rpi_s"] = bench_max_rpi(quick)
     results["interval_speedup_fast_vs_mpmath"] = bench_interval_speedup(quick)
     results["interval_call_us"] = bench_interval_call(quick)
+    results["interval_call_both_us"] = bench_interval_call_both(quick)
     for key in ALL_KEYS:
         if key not in results:
             results[key] = metric(None, "", notes=f"not measured yet: needs the {PENDING.get(key, 'later layers')}")

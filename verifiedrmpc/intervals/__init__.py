@@ -1,7 +1,9 @@
-"""Interval layer: two rigorous backends (fast, mpmath), code emission from SymPy, range bounding."""
+"""Interval layer: two rigorous backends (fast, mpmath), code emission from SymPy, derivative
+programs, evaluators with domain checks (DomainError), range bounding."""
 
-from .evaluator import BACKENDS, IntervalFunction, bound_range, enclose, interval_function
+from .evaluator import BACKENDS, FORMS, IntervalFunction, interval_function
+from .ranges import bound_range, enclose
 from .tape import Tape, compile_tape
 
-__all__ = ["BACKENDS", "IntervalFunction", "bound_range", "enclose", "interval_function",
+__all__ = ["BACKENDS", "FORMS", "IntervalFunction", "bound_range", "enclose", "interval_function",
            "Tape", "compile_tape"]

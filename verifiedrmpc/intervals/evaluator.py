@@ -1,18 +1,33 @@
-"""Rigorous interval evaluators of SymPy expressions: natural and mean-value forms, subdivision.
+"""Rigorous interval evaluators of SymPy expressions: natural and mean-value forms.
 
 :class:`IntervalFunction` compiles a SymPy scalar or matrix once (a tape, plus a tape of its
-gradient for the mean-value form) and evaluates it on boxes:
+Jacobian for the mean-value form) and evaluates it on boxes:
 
 * ``natural_*``: the natural interval extension (the tape run on the box);
 * ``centred_*``: the mean-value form ``f(c) + sum_j df/dx_j(X) (X_j - c_j)`` with ``c`` the
-  box's midpoint (Moore, Kearfott, Cloud, *Introduction to Interval Analysis*, SIAM 2009, §6.4);
+  box's midpoint (Moore, Kearfott, Cloud, *Introduction to Interval Analysis*, SIAM 2009, §6.4),
+  computed as ``f(c) + [-S, S]``, ``S = sum_j |df/dx_j(X)| r_j`` with ``r_j`` the (rounded up)
+  radius of ``X_j`` about ``c_j`` -- the same interval up to the rounding of ``c``;
 * ``enclose_*``: both, intersected (each is sound, so the intersection is).
 
 ``*_batch`` take ``(k, n)`` arrays of lower and upper corners and return ``(k, *shape)``
 arrays; ``*_box`` take one box as sequences of floats and return flat lists, with the least
-per-call overhead (the online controller's path; they do not validate their input, so callers
-pass finite-or-half-infinite boxes with lower <= upper, as the batch methods check).  :func:`bound_range` bisects to a tolerance
-or a work budget.  :func:`enclose` is the public one-shot entry point (DESIGN §5).
+per-call overhead (the online controller's and the reach layer's path; they do not validate
+their input, so callers pass ``n`` finite-or-half-infinite coordinates with lower <= upper, as
+the batch methods check).  On one box, ``enclose_box`` evaluates the function on the box and at
+its centre in one pass (fused operations) and the Jacobian by reverse or forward mode,
+whichever program is shorter (:mod:`.derivatives`).
+
+Domains (decorations)
+---------------------
+Every evaluation -- every backend, form and path -- raises :class:`verifiedrmpc.errors.DomainError`
+when an intermediate may leave its real domain on the box (see :mod:`.fast`); nothing is
+silently dropped.  The error names the sub-expression (``expression``), the box (``box``), the
+operation (``operation``) and the argument's enclosure (``argument``); in a batch, the first
+offending box (``box_index``).  :meth:`IntervalFunction.decorated_batch` does not raise: it
+returns a ``defined`` mask per box, for callers that bisect to find witnesses.  A derivative
+that leaves its domain where the function does not (``sqrt`` at ``0``) only means that the
+mean-value form is not available on that box: the result is then the natural form.
 """
 
 import functools
@@ -21,115 +36,403 @@ import math
 import numpy as np
 import sympy
 
-from ..errors import DimensionError, IntervalError
+from ..errors import DimensionError, DomainError, IntervalError
 from . import fast
-from .reference import IV, REF_OPS, ref_const
-from .reference import _hi, _lo
-from .rounding import mpf_down, mpf_up
-from .tape import compile_tape, gradient_tape
+from .derivatives import derivative_tape
+from .fast import OutsideDomain
+from .reference import IV, lower, ref_const, ref_op, upper
+from .rounding import (INF, down_array, fraction_enclosure, fraction_magnitude_up, mpf_down, mpf_up, step,
+                       up_array)
+from .tape import compile_tape, describe
 
-__all__ = ["IntervalFunction", "bound_range", "enclose", "interval_function", "BACKENDS"]
+__all__ = ["IntervalFunction", "interval_function", "BACKENDS", "FORMS", "check_backend", "check_form"]
 
 BACKENDS = ("fast", "mpmath")
+FORMS = ("both", "natural", "centred")
+NINF = -INF
+_OP_TEXT = {"div": "division", "recip": "the reciprocal 1/x", "powr": "the fractional power",
+            "log": "log", "sqrt": "sqrt", "tan": "tan", "asin": "asin", "acos": "acos", "atanh": "atanh"}
 
 
-def _program(tape, ops, const, apply):
-    """Split a tape into folded constants and a list of ``(kind, fn, out, a, b)`` steps.
+def check_backend(backend):
+    """Raise IntervalError unless ``backend`` is one of :data:`BACKENDS`."""
+    if backend not in BACKENDS:
+        raise IntervalError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
 
-    kind 1: unary, 2: binary, 3: with a parameter.  Instructions that depend on constants only
-    are evaluated here once, with the same backend operations (``apply(kind, fn, x, y, b)``
-    applies one to already computed values).
+
+def check_form(form):
+    """Raise IntervalError unless ``form`` is one of :data:`FORMS`."""
+    if form not in FORMS:
+        raise IntervalError(f"unknown form {form!r}: expected one of {', '.join(FORMS)}")
+
+
+# ------------------------------------------------------------------------------ programs
+def _binary(op):
+    return fast.ARITY.get(op) == 2
+
+
+def _fold(tape, make, const, apply, needed_extra=(), stop=None):
+    """Fold the constant instructions of ``tape.code[:stop]``; return (values, steps).
+
+    ``make(op, param)`` gives an operation, ``const(value)`` a constant's value, ``apply(fn,
+    x, y)`` applies an operation to folded values.  An instruction on constants that leaves its
+    domain is not folded: it stays a step, so that it raises (with its label) when run.
+    Steps are ``(fn, out, a, b, binary)``; ``values`` holds the constants the steps and outputs
+    read.
     """
+    code = tape.code if stop is None else tape.code[:stop]
     values = {}
     steps = []
-    for op, out, a, b in tape.code:
+    for op, out, a, b in code:
         if op == "const":
             values[out] = const(b)
             continue
-        arity = fast.ARITY.get(op, 1)
-        kind = 2 if arity == 2 else (3 if arity == "param" else 1)
-        fn = ops[op]
-        if a in values and (kind != 2 or b in values):
-            values[out] = apply(kind, fn, values[a], values.get(b) if kind == 2 else None, b)
-        else:
-            steps.append((kind, fn, out, a, b))
-    needed = {a for _, _, _, a, _ in steps} | {b for k, _, _, _, b in steps if k == 2} | set(tape.outputs)
-    consts = tuple((r, v) for r, v in values.items() if r in needed)
-    return consts, tuple(steps)
+        binary = _binary(op)
+        fn = make(op, None if binary else b)
+        if a in values and (not binary or b in values):
+            try:
+                values[out] = apply(fn, values[a], values[b] if binary else None)
+                continue
+            except OutsideDomain:
+                pass
+        steps.append((fn, out, a, b if binary else a, binary))
+    needed = {s[2] for s in steps} | {s[3] for s in steps} | set(tape.outputs) | set(needed_extra)
+    return {r: v for r, v in values.items() if r in needed}, steps
 
 
-def _apply_pairs(kind, fn, x, y, b):
-    """Apply a (lo, hi)-pair operation to folded constants."""
-    if kind == 2:
-        return fn(*x, *y)
-    if kind == 3:
-        return fn(*x, b)
-    return fn(*x)
+def _apply_box(fn, x, y):
+    return fn(x, y)
 
 
-def _apply_ref(kind, fn, x, y, b):
-    """Apply a reference (``ivmpf``) operation to folded constants."""
-    if kind == 2:
-        return fn(x, y)
-    if kind == 3:
-        return fn(x, b)
-    return fn(x)
+def _apply_batch(fn, x, y):
+    return fn(*x, *y) if y is not None else fn(*x)
 
 
-def _run_pairs(steps, consts, n_reg, L, H):
-    """Run a (lo, hi)-pair program; L and H are preloaded with the variables."""
-    for r, (cl, ch) in consts:
-        L[r] = cl
-        H[r] = ch
-    for kind, fn, out, a, b in steps:
-        if kind == 2:
-            L[out], H[out] = fn(L[a], H[a], L[b], H[b])
-        elif kind == 1:
-            L[out], H[out] = fn(L[a], H[a])
-        else:
-            L[out], H[out] = fn(L[a], H[a], b)
+def _apply_ref(fn, x, y):
+    return fn(x, y) if y is not None else fn(x)
 
 
-def _run_ref(steps, consts, n_reg, V):
-    for r, c in consts:
-        V[r] = c
-    for kind, fn, out, a, b in steps:
-        if kind == 2:
-            V[out] = fn(V[a], V[b])
-        elif kind == 1:
-            V[out] = fn(V[a])
-        else:
-            V[out] = fn(V[a], b)
+def _make_batch(op, param):
+    return fast.batch_op(op, param)
 
 
-class _Compiled:
-    """One tape prepared for the three runners (batch, one box, reference)."""
+def _make_box(op, param):
+    return fast.box_op(op, param)
+
+
+def _make_fused(op, param):
+    return fast.fused_op(op, param)
+
+
+def _make_ref(op, param):
+    return ref_op(op, param)
+
+
+def _domain_error(tape, out, exc, argument, lo, hi, index=None, count=None):
+    """The DomainError for instruction ``out`` that raised ``exc``."""
+    instr = {o: (op, a, b) for op, o, a, b in tape.code}[out]
+    op, a, b = instr
+    operand = b if exc.operand == 1 else a
+    label = tape.labels[out] if tape.labels else None
+    text = describe(label)
+    arg = describe(tape.labels[operand] if tape.labels else None)
+    hint = ""
+    if op == "log" and isinstance(label, sympy.Pow) and not label.exp.is_number:
+        hint = " (a power with a non-constant exponent is exp(exponent*log(base)), real for base > 0 only)"
+    lo = [float(v) for v in lo]
+    hi = [float(v) for v in hi]
+    where = f"box lower={lo}, upper={hi}"
+    if index is not None and count > 1:
+        where = f"box {index} (of {count}): lower={lo}, upper={hi}"
+    msg = (f"{text} may leave its real domain on the box: {_OP_TEXT.get(op, op)} needs "
+           f"{exc.requirement}{hint}, and {arg} encloses to [{argument[0]!r}, {argument[1]!r}] ({where})")
+    err = DomainError(msg, expression=text, box=(lo, hi))
+    err.operation = op
+    err.argument = (float(argument[0]), float(argument[1]))
+    err.box_index = index
+    return err
+
+
+class _BoxProgram:
+    """A tape on one box: registers are tuples ``(lo, hi)``; ``R[out] = fn(R[a], R[b])``."""
 
     def __init__(self, tape):
         self.tape = tape
-        self.n_vars = tape.n_vars
-        self.n_reg = tape.n_registers
+        values, steps = _fold(tape, _make_box, fast.const_enclosure, _apply_box)
+        self.template = [None] * tape.n_registers
+        for r, v in values.items():
+            self.template[r] = v
+        self.steps = tuple((fn, out, a, b) for fn, out, a, b, _ in steps)
+        self.n = tape.n_vars
         self.outputs = tape.outputs
-        self.batch = _program(tape, fast.BATCH_OPS, fast.const_enclosure, _apply_pairs)
-        self.scalar = _program(tape, fast.SCALAR_OPS, fast.const_enclosure, _apply_pairs)
-        self._ref = None
 
-    @property
-    def ref(self):
-        if self._ref is None:
-            self._ref = _program(self.tape, REF_OPS, ref_const, _apply_ref)
-        return self._ref
+    def run(self, lo, hi):
+        n = self.n
+        if len(lo) != n or len(hi) != n:
+            raise DimensionError(f"expected a box of dimension {n}, got {len(lo)} and {len(hi)} coordinates")
+        R = self.template.copy()
+        for j in range(n):
+            R[j] = (lo[j], hi[j])
+        try:
+            for fn, out, a, b in self.steps:
+                R[out] = fn(R[a], R[b])
+        except OutsideDomain as exc:
+            x = R[b] if exc.operand == 1 else R[a]
+            raise _domain_error(self.tape, out, exc, (x[0], x[1]), lo, hi) from None
+        return [R[r][0] for r in self.outputs], [R[r][1] for r in self.outputs]
 
-    def run_batch(self, lo, hi):
-        k = lo.shape[0]
-        L = [None] * self.n_reg
-        H = [None] * self.n_reg
-        for i in range(self.n_vars):
+
+class _MeanValueBox:
+    """Natural and mean-value forms on one box in one pass.
+
+    The primal instructions run fused (box and centre values, :data:`.fast.FUSED_OPS`), then
+    the derivative instructions on the box; per output, the mean-value form is
+    ``f(c) + [-S, S]`` with ``S`` an upper bound of ``sum_j |k_j| |g_j(X)| r_j``.
+    """
+
+    def __init__(self, derivs, natural):
+        tape = derivs.tape
+        self.tape = tape
+        self.natural = natural
+        self.n = n = tape.n_vars
+        p = len(tape.outputs)
+        partials = derivs.partials
+        # A partial k * r whose r is a product computed for it alone needs only |r| = |a| |b|:
+        # the reduction takes the product of magnitudes and the instruction is dropped.
+        uses = {}
+        for op, out, a, b in tape.code:
+            if op != "const":
+                for x in ((a, b) if _binary(op) else (a,)):
+                    uses[x] = uses.get(x, 0) + 1
+        for r in tape.outputs:
+            uses[r] = uses.get(r, 0) + 1
+        for v in partials:
+            if isinstance(v, tuple):
+                uses[v[1]] = uses.get(v[1], 0) + 1
+        partial_regs = {v[1] for v in partials if isinstance(v, tuple)}
+        products = {}
+        for op, out, a, b in tape.code[derivs.n_primal:]:
+            if op == "mul" and out in partial_regs and uses.get(out) == 1:
+                products[out] = (a, b)
+        extra = [x for v in partials if isinstance(v, tuple)
+                 for x in (products[v[1]] if v[1] in products else (v[1],))]
+        values, steps = _fold(tape, _make_box, fast.const_enclosure, _apply_box, needed_extra=extra)
+        primal_regs = {out for _, out, _, _ in tape.code[:derivs.n_primal]}
+        self.template = [None] * tape.n_registers
+        for r, v in values.items():
+            self.template[r] = (v[0], v[1], v[0], v[1])
+        primal, deriv = [], []
+        for fn, out, a, b, binary in steps:
+            if out in primal_regs:
+                op, _, _, param = tape.code[out - n]
+                primal.append((fast.fused_op(op, None if binary else param), out, a, b))
+            elif out not in products:
+                deriv.append((fn, out, a, b))
+        self.primal = tuple(primal)
+        self.deriv = tuple(deriv)
+        # per output with partials: (index, register, rounding cover, unit terms (j, g),
+        # scaled terms (j, |k|, g), product terms (j, |k|, a, b), constant terms (j, |c|));
+        # outputs without partials keep the natural value
+        plan = []
+        for i in range(p):
+            unit, scaled, prod, const = [], [], [], []
+            kmax = 1.0
+            for j in range(n):
+                v = partials[i * n + j]
+                if v is None:
+                    continue                   # structurally zero partial derivative
+                if isinstance(v, tuple):
+                    k = fraction_magnitude_up(v[0])
+                    kmax = max(kmax, k)
+                    if v[1] in products:
+                        prod.append((j, k) + products[v[1]])
+                    elif k == 1.0:
+                        unit.append((j, v[1]))
+                    else:
+                        scaled.append((j, k, v[1]))
+                else:
+                    const.append((j, fraction_magnitude_up(v)))
+                    kmax = max(kmax, const[-1][1])
+            t = len(unit) + len(scaled) + len(prod) + len(const)
+            if t:
+                # at most 4 roundings per term (radius, |a| |b|, times rad, times k) and t - 1
+                # additions, all of non-negative numbers: the computed sum is at least the true
+                # one times (1 - u)^(t + 3) (u = 2^-53), less what underflows (each rounding
+                # < 2^-1074, times at most kmax); one more rounding when scaling
+                cover = (1.0 + (t + 6) * 2.0 ** -52, t * 4 * (kmax + 1.0) * 2.0 ** -1074)
+                plan.append((i, tape.outputs[i], cover, tuple(unit), tuple(scaled), tuple(prod), tuple(const)))
+        self.plan = tuple(plan)
+        self.outputs = tape.outputs
+
+    def run(self, lo, hi):
+        n = self.n
+        if len(lo) != n or len(hi) != n:
+            raise DimensionError(f"expected a box of dimension {n}, got {len(lo)} and {len(hi)} coordinates")
+        R = self.template.copy()
+        for j in range(n):
+            l = lo[j]
+            h = hi[j]
+            c = l + 0.5 * (h - l)          # in [l, h] for finite l <= h
+            if c - c:                      # an infinite side (NaN): no centre, natural form only
+                return self.natural.run(lo, hi)
+            R[j] = (l, h, c, c)
+        try:
+            for fn, out, a, b in self.primal:
+                R[out] = fn(R[a], R[b])
+        except OutsideDomain as exc:
+            x = R[b] if exc.operand == 1 else R[a]
+            raise _domain_error(self.tape, out, exc, (x[0], x[1]), lo, hi) from None
+        out_lo = [R[r][0] for r in self.outputs]
+        out_hi = [R[r][1] for r in self.outputs]
+        try:
+            for fn, out, a, b in self.deriv:
+                R[out] = fn(R[a], R[b])
+        except OutsideDomain:             # the derivative is not defined on the whole box
+            return out_lo, out_hi
+        _step = step
+        for i, r, cover, unit, scaled, prod, const in self.plan:
+            # S = sum_j |k_j| |g_j(X)| rad_j, rad_j = max(c_j - lo_j, hi_j - c_j), summed in
+            # round-to-nearest and then scaled up by ``cover`` (see __init__)
+            S = 0.0
+            for j, g in unit:
+                x = R[j]
+                c = x[2]
+                d = c - x[0]
+                e = x[1] - c
+                if e > d:
+                    d = e
+                x = R[g]
+                m = x[1]
+                if -x[0] > m:
+                    m = -x[0]
+                S += m * d
+            for j, k, g in scaled:
+                x = R[j]
+                c = x[2]
+                d = c - x[0]
+                e = x[1] - c
+                if e > d:
+                    d = e
+                x = R[g]
+                m = x[1]
+                if -x[0] > m:
+                    m = -x[0]
+                S += m * d * k
+            for j, k, a, b in prod:
+                x = R[j]
+                c = x[2]
+                d = c - x[0]
+                e = x[1] - c
+                if e > d:
+                    d = e
+                x = R[a]
+                m = x[1]
+                if -x[0] > m:
+                    m = -x[0]
+                x = R[b]
+                e = x[1]
+                if -x[0] > e:
+                    e = -x[0]
+                S += m * e * d * k
+            for j, m in const:
+                x = R[j]
+                c = x[2]
+                d = c - x[0]
+                e = x[1] - c
+                if e > d:
+                    d = e
+                S += m * d
+            x = R[r]
+            if S:
+                S = _step(S * cover[0] + cover[1], INF)
+                cl = _step(x[2] - S, NINF)
+                ch = _step(x[3] + S, INF)
+            else:
+                cl = x[2]
+                ch = x[3]
+            if cl > x[0]:                  # NaN (0 * inf in S) keeps the natural bound
+                out_lo[i] = cl
+            if ch < x[1]:
+                out_hi[i] = ch
+        return out_lo, out_hi
+
+
+class _BatchProgram:
+    """A tape on a batch of boxes: registers are NumPy arrays (lower and upper lists)."""
+
+    def __init__(self, tape, needed_extra=(), split=None):
+        self.tape = tape
+        values, steps = _fold(tape, _make_batch, fast.const_enclosure, _apply_batch, needed_extra)
+        self.values = values
+        self.n = tape.n_vars
+        self.outputs = tape.outputs
+        if split is None:
+            self.primal, self.deriv = tuple(steps), ()
+        else:
+            primal_regs = {out for _, out, _, _ in tape.code[:split]}
+            self.primal = tuple(s for s in steps if s[1] in primal_regs)
+            self.deriv = tuple(s for s in steps if s[1] not in primal_regs)
+
+    def registers(self, lo, hi):
+        L = [None] * self.tape.n_registers
+        H = [None] * self.tape.n_registers
+        for i in range(self.n):
             L[i] = lo[:, i]
             H[i] = hi[:, i]
-        consts, steps = self.batch
-        with np.errstate(invalid="ignore", over="ignore"):
-            _run_pairs(steps, consts, self.n_reg, L, H)
+        for r, (cl, ch) in self.values.items():
+            L[r] = cl
+            H[r] = ch
+        return L, H
+
+    def run(self, L, H, lo, hi, steps=None):
+        """Run ``steps`` (default: the primal ones); raise DomainError naming the first box."""
+        steps = self.primal if steps is None else steps
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            try:
+                for fn, out, a, b, binary in steps:
+                    if binary:
+                        L[out], H[out] = fn(L[a], H[a], L[b], H[b])
+                    else:
+                        L[out], H[out] = fn(L[a], H[a])
+            except OutsideDomain as exc:
+                k = lo.shape[0]
+                bad = np.broadcast_to(exc.mask, (k,))
+                i = int(np.argmax(bad))
+                x = b if exc.operand == 1 else a
+                arg = (_at(L[x], i), _at(H[x], i))
+                raise _domain_error(self.tape, out, exc, arg, lo[i], hi[i], index=i, count=k) from None
+
+    def run_masked(self, L, H, k, steps=None):
+        """Run ``steps`` on the boxes where they are defined; returns their indices.
+
+        The register arrays are filtered in place to the surviving boxes.
+        """
+        steps = self.primal if steps is None else steps
+        alive = np.arange(k)
+        i = 0
+        with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+            while i < len(steps):
+                fn, out, a, b, binary = steps[i]
+                try:
+                    if binary:
+                        L[out], H[out] = fn(L[a], H[a], L[b], H[b])
+                    else:
+                        L[out], H[out] = fn(L[a], H[a])
+                except OutsideDomain as exc:
+                    keep = ~np.broadcast_to(exc.mask, (alive.size,))
+                    for r in range(len(L)):
+                        v = L[r]
+                        if isinstance(v, np.ndarray) and v.ndim == 1:
+                            L[r] = v[keep]
+                            H[r] = H[r][keep]
+                    alive = alive[keep]
+                    if not alive.size:
+                        return alive
+                    continue                   # the same step, on the surviving boxes
+                i += 1
+        return alive
+
+    def outputs_of(self, L, H, k):
         out_lo = np.empty((k, len(self.outputs)))
         out_hi = np.empty((k, len(self.outputs)))
         for j, r in enumerate(self.outputs):
@@ -137,23 +440,49 @@ class _Compiled:
             out_hi[:, j] = H[r]
         return out_lo, out_hi
 
-    def run_box(self, lo, hi):
-        L = [0.0] * self.n_reg
-        H = [0.0] * self.n_reg
-        L[:self.n_vars] = lo
-        H[:self.n_vars] = hi
-        consts, steps = self.scalar
-        _run_pairs(steps, consts, self.n_reg, L, H)
-        return [L[r] for r in self.outputs], [H[r] for r in self.outputs]
 
-    def run_ref(self, lo, hi):
-        """Reference run on one box; returns lists of ``ivmpf``."""
-        V = [None] * self.n_reg
-        for i in range(self.n_vars):
+def _at(v, i):
+    v = np.asarray(v, dtype=float)
+    return float(v) if v.ndim == 0 else float(v[i])
+
+
+class _RefProgram:
+    """A tape on one box with the reference backend (``ivmpf`` registers)."""
+
+    def __init__(self, tape, needed_extra=(), split=None):
+        self.tape = tape
+        values, steps = _fold(tape, _make_ref, ref_const, _apply_ref, needed_extra)
+        self.values = values
+        self.n = tape.n_vars
+        self.outputs = tape.outputs
+        if split is None:
+            self.primal, self.deriv = tuple(steps), ()
+        else:
+            primal_regs = {out for _, out, _, _ in tape.code[:split]}
+            self.primal = tuple(s for s in steps if s[1] in primal_regs)
+            self.deriv = tuple(s for s in steps if s[1] not in primal_regs)
+
+    def registers(self, lo, hi):
+        V = [None] * self.tape.n_registers
+        for i in range(self.n):
             V[i] = IV.mpf([lo[i], hi[i]])
-        consts, steps = self.ref
-        _run_ref(steps, consts, self.n_reg, V)
-        return [V[r] for r in self.outputs]
+        for r, c in self.values.items():
+            V[r] = c
+        return V
+
+    def run(self, V, lo, hi, steps=None, raising=True):
+        """Run the steps; on a domain violation raise DomainError (``raising``) or return False."""
+        steps = self.primal if steps is None else steps
+        try:
+            for fn, out, a, b, binary in steps:
+                V[out] = fn(V[a], V[b]) if binary else fn(V[a])
+        except OutsideDomain as exc:
+            if not raising:
+                return False
+            x = V[b] if exc.operand == 1 else V[a]
+            arg = (mpf_down(lower(x)), mpf_up(upper(x)))
+            raise _domain_error(self.tape, out, exc, arg, lo, hi) from None
+        return True
 
 
 def _check_box(lo, hi, n):
@@ -161,8 +490,8 @@ def _check_box(lo, hi, n):
     hi = np.asarray(hi, dtype=float)
     if lo.shape != hi.shape:
         raise DimensionError(f"lower and upper differ in shape: {lo.shape} vs {hi.shape}")
-    if lo.shape[-1:] != (n,):
-        raise DimensionError(f"expected boxes of dimension {n}, got shape {lo.shape}")
+    if lo.shape[-1:] != (n,) or lo.ndim > 2:
+        raise DimensionError(f"expected boxes of dimension {n} (shape ({n},) or (k, {n})), got shape {lo.shape}")
     if np.isnan(lo).any() or np.isnan(hi).any():
         raise IntervalError("box corners must not be NaN")
     if (lo > hi).any():
@@ -173,99 +502,194 @@ def _check_box(lo, hi, n):
 
 
 class IntervalFunction:
-    """A SymPy scalar or matrix compiled to rigorous interval evaluators.
+    """A SymPy scalar, matrix or sequence compiled to rigorous interval evaluators.
 
     Parameters
     ----------
-    expr : sympy.Expr or sympy.MatrixBase
+    expr : sympy.Expr, sympy.MatrixBase or sequence of them
     variables : sequence of sympy.Symbol
         The box's coordinates, in order.
+
+    All evaluations raise :class:`verifiedrmpc.errors.DomainError` where an intermediate may
+    leave its real domain (module docstring); :meth:`decorated_batch` reports it per box.
     """
 
     def __init__(self, expr, variables):
         self.variables = tuple(variables)
         self.expr = expr
-        tape = compile_tape(expr, self.variables)
-        self.shape = tape.shape
-        self.size = len(tape.outputs)
+        self.tape = compile_tape(expr, self.variables)
+        self.shape = self.tape.shape
+        self.size = len(self.tape.outputs)
         self.n = len(self.variables)
-        self._f = _Compiled(tape)
-        self._grad = None
-        self._grad_error = None
+        self._box = _BoxProgram(self.tape)
+        self._batch = _BatchProgram(self.tape)
+        self._ref = None
+        self._derivs = None
+        self._derivative_error = None
+        self._mv_box = None
+        self._mv_batch = None
+        self._mv_ref = None
+
+    # ------------------------------------------------------------------- derivatives
+    def _derivatives(self):
+        """The Jacobian program, or None (``derivative_error`` says why) when there is none."""
+        if self._derivs is None and self._derivative_error is None:
+            try:
+                self._derivs = derivative_tape(self.tape)
+            except IntervalError as exc:          # e.g. sign(): natural form only
+                self._derivative_error = str(exc)
+        return self._derivs
 
     @property
-    def tape_length(self):
-        return len(self._f.tape)
+    def derivative_error(self):
+        """Why there is no mean-value form (``None`` when there is one)."""
+        self._derivatives()
+        return self._derivative_error
 
-    def _gradient(self):
-        """The function and its gradient on one tape (None when the gradient does not exist).
+    @property
+    def has_mean_value_form(self):
+        return self._derivatives() is not None
 
-        Outputs: the entries, then the Jacobian row-major (forward-mode differentiation of the
-        tape, :func:`.tape.gradient_tape`), so that one pass over a box gives the natural form
-        and the derivative enclosure with their common subexpressions evaluated once.
-        """
-        if self._grad is None and self._grad_error is None:
-            try:
-                self._grad = _Compiled(gradient_tape(self._f.tape))
-            except IntervalError as exc:          # e.g. sign(): natural form only
-                self._grad_error = str(exc)
-        return self._grad
+    @property
+    def derivative_mode(self):
+        """``"reverse"`` or ``"forward"``: how the Jacobian program was built (None: no Jacobian)."""
+        d = self._derivatives()
+        return None if d is None else d.mode
+
+    def _partial_registers(self):
+        return [v[1] for v in self._derivs.partials if isinstance(v, tuple)]
+
+    def _mean_value_box(self):
+        if self._mv_box is None and self._derivatives() is not None:
+            self._mv_box = _MeanValueBox(self._derivs, self._box)
+        return self._mv_box
+
+    def _mean_value_batch(self):
+        if self._mv_batch is None and self._derivatives() is not None:
+            self._mv_batch = _BatchProgram(self._derivs.tape, self._partial_registers(), self._derivs.n_primal)
+        return self._mv_batch
+
+    def _reference(self):
+        if self._ref is None:
+            self._ref = _RefProgram(self.tape)
+        return self._ref
+
+    def _mean_value_ref(self):
+        if self._mv_ref is None and self._derivatives() is not None:
+            self._mv_ref = _RefProgram(self._derivs.tape, self._partial_registers(), self._derivs.n_primal)
+        return self._mv_ref
 
     # --------------------------------------------------------------------- batch (NumPy)
     def natural_batch(self, lo, hi):
+        """Natural form on boxes ``(k, n)`` (or one box ``(n,)``)."""
         lo, hi = _check_box(lo, hi, self.n)
-        lo2, hi2 = np.atleast_2d(lo), np.atleast_2d(hi)
-        a, b = self._f.run_batch(lo2, hi2)
+        a, b = self._natural_flat(np.atleast_2d(lo), np.atleast_2d(hi))
         return self._shape(a, lo.ndim), self._shape(b, lo.ndim)
 
     def centred_batch(self, lo, hi):
+        """Mean-value form on boxes (the natural form where there is none)."""
         lo, hi = _check_box(lo, hi, self.n)
-        a, b = self._centred_flat(np.atleast_2d(lo), np.atleast_2d(hi))
+        a, b = self._forms_flat(np.atleast_2d(lo), np.atleast_2d(hi), "centred")
         return self._shape(a, lo.ndim), self._shape(b, lo.ndim)
 
     def enclose_batch(self, lo, hi):
+        """Natural and mean-value forms intersected, on boxes."""
         lo, hi = _check_box(lo, hi, self.n)
-        a, b = self._enclose_flat(np.atleast_2d(lo), np.atleast_2d(hi))
+        a, b = self._forms_flat(np.atleast_2d(lo), np.atleast_2d(hi), "both")
         return self._shape(a, lo.ndim), self._shape(b, lo.ndim)
 
-    def _enclose_flat(self, lo, hi):
-        fg = self._gradient()
-        if fg is None:
-            return self._f.run_batch(lo, hi)
-        al, ah = fg.run_batch(lo, hi)
-        p = self.size
-        cl, ch = self._centred_from(lo, hi, al[:, p:], ah[:, p:])
-        return np.maximum(al[:, :p], cl), np.minimum(ah[:, :p], ch)
+    def decorated_batch(self, lo, hi, form="both"):
+        """Enclosures without raising: ``(lo, hi, defined)``.
 
-    def _centred_flat(self, lo, hi):
-        fg = self._gradient()
-        if fg is None:
-            return self._f.run_batch(lo, hi)
-        al, ah = fg.run_batch(lo, hi)
-        return self._centred_from(lo, hi, al[:, self.size:], ah[:, self.size:])
+        ``defined[k]`` is True when every intermediate is defined on box ``k``; there ``lo``,
+        ``hi`` enclose the function.  Elsewhere they are ``-inf``, ``inf`` (no claim).
+        """
+        check_form(form)
+        lo, hi = _check_box(lo, hi, self.n)
+        lo2, hi2 = np.atleast_2d(lo), np.atleast_2d(hi)
+        k = lo2.shape[0]
+        L, H = self._batch.registers(lo2, hi2)
+        alive = self._batch.run_masked(L, H, k)
+        out_lo = np.full((k, self.size), -np.inf)
+        out_hi = np.full((k, self.size), np.inf)
+        if alive.size:
+            if form == "natural":
+                a, b = self._batch.outputs_of(L, H, alive.size)
+            else:
+                a, b = self._forms_flat(lo2[alive], hi2[alive], form)
+            out_lo[alive] = a
+            out_hi[alive] = b
+        defined = np.zeros(k, dtype=bool)
+        defined[alive] = True
+        return self._shape(out_lo, lo.ndim), self._shape(out_hi, lo.ndim), (defined[0] if lo.ndim == 1 else defined)
 
-    def _centred_from(self, lo, hi, gl, gh):
-        """Mean-value form f(c) + sum_j g_j (X_j - c_j) with g the gradient enclosure on the box."""
-        # the mean-value theorem needs c inside the box: boxes with an infinite side get the
-        # whole line here (so the intersection keeps the natural form)
+    def _natural_flat(self, lo, hi):
+        L, H = self._batch.registers(lo, hi)
+        self._batch.run(L, H, lo, hi)
+        return self._batch.outputs_of(L, H, lo.shape[0])
+
+    def _forms_flat(self, lo, hi, form):
+        """Natural and mean-value forms (``form`` "centred" or "both") on validated 2-D boxes."""
+        prog = self._mean_value_batch()
+        if prog is None:
+            return self._natural_flat(lo, hi)
+        k = lo.shape[0]
+        L, H = prog.registers(lo, hi)
+        prog.run(L, H, lo, hi)
+        nat_lo, nat_hi = prog.outputs_of(L, H, k)
+        alive = prog.run_masked(L, H, k, prog.deriv)
+        cen_lo = np.full((k, self.size), -np.inf)
+        cen_hi = np.full((k, self.size), np.inf)
+        if alive.size:
+            a, b, ok = self._centred_from(lo[alive], hi[alive], L, H)
+            cen_lo[alive[ok]] = a[ok]
+            cen_hi[alive[ok]] = b[ok]
+        if form == "centred":
+            return cen_lo, cen_hi
+        return np.maximum(nat_lo, cen_lo), np.minimum(nat_hi, cen_hi)
+
+    def _centred_from(self, lo, hi, L, H):
+        """f(c) + [-S, S] per box from the derivative registers; ``ok``: boxes where it exists."""
+        k = lo.shape[0]
         finite = np.all(np.isfinite(lo) & np.isfinite(hi), axis=1)
         with np.errstate(invalid="ignore", over="ignore"):
-            c = np.where(finite[:, None], np.clip(lo + 0.5 * (hi - lo), lo, hi), 0.0)
-        fl, fh = self._f.run_batch(c, c)
-        k, p = fl.shape
-        gl = gl.reshape(k, p, self.n)
-        gh = gh.reshape(k, p, self.n)
-        dl = np.nextafter(lo - c, -np.inf)      # X_j - c_j, outward
-        dh = np.nextafter(hi - c, np.inf)
-        sl, sh = fl, fh
+            c = np.where(finite[:, None], lo + 0.5 * (hi - lo), 0.0)
+            rad = up_array(np.maximum(c - lo, hi - c))
+        rad = np.where(finite[:, None] & (hi > lo), rad, 0.0)
+        # f at the centres (where it is defined there: a centre is in its box, so in practice all)
+        Lc, Hc = self._batch.registers(c, c)
+        at = self._batch.run_masked(Lc, Hc, k)
+        ok = np.zeros(k, dtype=bool)
+        ok[at] = True
+        ok &= finite
+        fl = np.full((k, self.size), -np.inf)
+        fh = np.full((k, self.size), np.inf)
+        if at.size:
+            fl[at], fh[at] = self._batch.outputs_of(Lc, Hc, at.size)
+        partials = self._derivs.partials
+        n = self.n
+        S = np.zeros((k, self.size))
         with np.errstate(invalid="ignore", over="ignore"):
-            for j in range(self.n):
-                tl, th = fast.b_mul(gl[:, :, j], gh[:, :, j], dl[:, j:j + 1], dh[:, j:j + 1])
-                sl, sh = fast.b_add(sl, sh, tl, th)
-        if not finite.all():
-            sl = np.where(finite[:, None], sl, -np.inf)
-            sh = np.where(finite[:, None], sh, np.inf)
-        return sl, sh
+            for i in range(self.size):
+                for j in range(n):
+                    v = partials[i * n + j]
+                    if v is None:
+                        continue
+                    if isinstance(v, tuple):
+                        g = np.maximum(-np.asarray(L[v[1]], dtype=float), np.asarray(H[v[1]], dtype=float))
+                        t = up_array(g * rad[:, j])
+                        kup = fraction_magnitude_up(v[0])
+                        if kup != 1.0:
+                            t = up_array(t * kup)
+                    else:
+                        t = up_array(fraction_magnitude_up(v) * rad[:, j])
+                    t = np.where(rad[:, j] == 0, 0.0, t)
+                    S[:, i] = up_array(S[:, i] + t)
+        sl = np.where(S > 0, down_array(fl - S), fl)
+        sh = np.where(S > 0, up_array(fh + S), fh)
+        sl = np.where(ok[:, None], sl, -np.inf)
+        sh = np.where(ok[:, None], sh, np.inf)
+        return sl, sh, ok
 
     def _shape(self, flat, ndim):
         if ndim == 1:
@@ -275,98 +699,157 @@ class IntervalFunction:
     # ------------------------------------------------------------------ one box (floats)
     def natural_box(self, lo, hi):
         """Natural form on one box; ``lo``, ``hi`` sequences of floats; returns flat lists."""
-        return self._f.run_box(lo, hi)
+        return self._box.run(lo, hi)
 
     def enclose_box(self, lo, hi):
         """Natural and mean-value forms intersected, one box; returns flat lists."""
-        fg = self._gradient()
-        if fg is None:
-            return self._f.run_box(lo, hi)
-        al, ah = fg.run_box(lo, hi)
-        n, p = self.n, self.size
-        nx = math.nextafter
-        inf = math.inf
-        c = [l + 0.5 * (h - l) for l, h in zip(lo, hi)]
-        if not all(ci - ci == 0 for ci in c):          # infinite side: natural form only
-            return al[:p], ah[:p]
-        c = [min(max(ci, l), h) for ci, l, h in zip(c, lo, hi)]
-        fl, fh = self._f.run_box(c, c)
-        dl = [nx(l - ci, -inf) for l, ci in zip(lo, c)]
-        dh = [nx(h - ci, inf) for h, ci in zip(hi, c)]
-        mul, add = fast.s_mul, fast.s_add
-        out_lo, out_hi = [], []
-        for i in range(p):
-            sl, sh = fl[i], fh[i]
-            base = p + i * n
-            for j in range(n):
-                gl, gh = al[base + j], ah[base + j]
-                if gl == 0.0 and gh == 0.0:
-                    continue                      # structurally zero partial derivative
-                tl, th = mul(gl, gh, dl[j], dh[j])
-                sl, sh = add(sl, sh, tl, th)
-            out_lo.append(max(al[i], sl))
-            out_hi.append(min(ah[i], sh))
-        return out_lo, out_hi
+        mv = self._mv_box
+        if mv is None:
+            mv = self._mean_value_box()
+            if mv is None:
+                return self._box.run(lo, hi)
+        return mv.run(lo, hi)
+
+    # -------------------------------------------------------------------------- Jacobian
+    def jacobian_batch(self, lo, hi, backend="fast"):
+        """Enclosures of the Jacobian on boxes: arrays ``(k, *shape, n)`` (``(*shape, n)`` for one box).
+
+        Raises DomainError where the function or a derivative may be undefined, and
+        IntervalError when the expression has no derivative (``sign`` of a variable).
+        """
+        check_backend(backend)
+        lo, hi = _check_box(lo, hi, self.n)
+        if self._derivatives() is None:
+            raise IntervalError(f"no Jacobian: {self._derivative_error}")
+        lo2, hi2 = np.atleast_2d(lo), np.atleast_2d(hi)
+        k = lo2.shape[0]
+        partials = self._derivs.partials
+        out_lo = np.zeros((k, len(partials)))
+        out_hi = np.zeros((k, len(partials)))
+        if backend == "fast":
+            prog = self._mean_value_batch()
+            L, H = prog.registers(lo2, hi2)
+            prog.run(L, H, lo2, hi2)
+            prog.run(L, H, lo2, hi2, prog.deriv)
+            for e, v in enumerate(partials):
+                if v is None:
+                    continue
+                if isinstance(v, tuple):
+                    cl, ch = fraction_enclosure(v[0])
+                    a, b = fast.b_mul(cl, ch, np.asarray(L[v[1]], dtype=float), np.asarray(H[v[1]], dtype=float))
+                else:
+                    a, b = fraction_enclosure(v)
+                out_lo[:, e] = a
+                out_hi[:, e] = b
+        else:
+            prog = self._mean_value_ref()
+            for row in range(k):
+                g = self._ref_partials([float(v) for v in lo2[row]], [float(v) for v in hi2[row]], prog, True)
+                out_lo[row] = [mpf_down(lower(v)) for v in g]
+                out_hi[row] = [mpf_up(upper(v)) for v in g]
+        shape = self.shape + (self.n,)
+        if lo.ndim == 1:
+            return out_lo[0].reshape(shape), out_hi[0].reshape(shape)
+        return out_lo.reshape((k,) + shape), out_hi.reshape((k,) + shape)
+
+    def _ref_partials(self, lo, hi, prog, raising):
+        """Reference enclosures of the Jacobian entries on one box (None: derivative undefined)."""
+        V = prog.registers(lo, hi)
+        prog.run(V, lo, hi)
+        if not prog.run(V, lo, hi, prog.deriv, raising=raising):
+            return None
+        out = []
+        for v in self._derivs.partials:
+            if v is None:
+                out.append(IV.mpf(0))
+            elif isinstance(v, tuple):
+                out.append(ref_const(v[0]) * V[v[1]])
+            else:
+                out.append(ref_const(v))
+        return out
 
     # -------------------------------------------------------------------- reference (mpmath)
     def reference_box(self, lo, hi, form="both"):
         """Reference backend on one box; returns float lists (outward-rounded)."""
-        vals = self._f.run_ref(lo, hi)
-        if form in ("both", "centred"):
-            grad = self._gradient()
-            if grad is not None:
-                cen = self._ref_centred(lo, hi, grad)
-                if form == "centred":
-                    vals = cen
-                else:
-                    vals = [IV.mpf([max(_lo(v), _lo(w)), min(_hi(v), _hi(w))]) for v, w in zip(vals, cen)]
-        return [mpf_down(_lo(v)) for v in vals], [mpf_up(_hi(v)) for v in vals]
+        check_form(form)
+        lo = [float(v) for v in lo]
+        hi = [float(v) for v in hi]
+        ref = self._reference()
+        V = ref.registers(lo, hi)
+        ref.run(V, lo, hi)
+        vals = [V[r] for r in ref.outputs]
+        if form != "natural":
+            cen = self._ref_centred(lo, hi)
+            if form == "centred":
+                vals = cen
+            else:
+                vals = [IV.mpf([max(lower(v), lower(w)), min(upper(v), upper(w))]) for v, w in zip(vals, cen)]
+        return [mpf_down(lower(v)) for v in vals], [mpf_up(upper(v)) for v in vals]
 
-    def _ref_centred(self, lo, hi, grad):
+    def _ref_centred(self, lo, hi):
+        whole = [IV.mpf(["-inf", "inf"]) for _ in range(self.size)]
+        prog = self._mean_value_ref()
+        if prog is None:
+            return whole
         c = [l + 0.5 * (h - l) for l, h in zip(lo, hi)]
         if not all(math.isfinite(ci) for ci in c):      # infinite side: no mean-value form
-            return [IV.mpf(["-inf", "inf"]) for _ in range(self.size)]
-        c = [min(max(ci, l), h) for ci, l, h in zip(c, lo, hi)]
-        fc = self._f.run_ref(c, c)
-        g = grad.run_ref(lo, hi)[self.size:]
+            return whole
+        g = self._ref_partials(lo, hi, prog, False)
+        if g is None:
+            return whole
+        ref = self._reference()
+        V = ref.registers(c, c)
+        if not ref.run(V, c, c, raising=False):
+            return whole
+        fc = [V[r] for r in ref.outputs]
         d = [IV.mpf([l, h]) - IV.mpf(ci) for l, h, ci in zip(lo, hi, c)]
         out = []
         for i in range(self.size):
             s = fc[i]
             for j in range(self.n):
-                s = s + g[i * self.n + j] * d[j]
+                if self._derivs.partials[i * self.n + j] is not None:
+                    s = s + g[i * self.n + j] * d[j]
             out.append(s)
         return out
 
     def reference_batch(self, lo, hi, form="both"):
+        check_form(form)
         lo, hi = _check_box(lo, hi, self.n)
         lo2, hi2 = np.atleast_2d(lo), np.atleast_2d(hi)
         out_lo = np.empty((lo2.shape[0], self.size))
         out_hi = np.empty_like(out_lo)
         for k in range(lo2.shape[0]):
-            a, b = self.reference_box([float(v) for v in lo2[k]], [float(v) for v in hi2[k]], form=form)
+            try:
+                a, b = self.reference_box(lo2[k], hi2[k], form=form)
+            except DomainError as exc:
+                if lo2.shape[0] > 1:
+                    exc.box_index = k
+                    exc.args = (f"{exc.args[0]} [box {k} of {lo2.shape[0]}]",)
+                raise
             out_lo[k] = a
             out_hi[k] = b
         return self._shape(out_lo, lo.ndim), self._shape(out_hi, lo.ndim)
 
     def evaluate(self, lo, hi, backend="fast", form="both"):
         """Enclosure on one box or a batch with the chosen backend and form."""
+        check_backend(backend)
+        check_form(form)
         if backend == "mpmath":
             return self.reference_batch(lo, hi, form=form)
-        if backend != "fast":
-            raise IntervalError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
         if form == "natural":
             return self.natural_batch(lo, hi)
         if form == "centred":
             return self.centred_batch(lo, hi)
-        if form == "both":
-            return self.enclose_batch(lo, hi)
-        raise IntervalError(f"unknown form {form!r}: expected natural, centred or both")
+        return self.enclose_batch(lo, hi)
 
 
 def _freeze(expr):
     if isinstance(expr, sympy.MatrixBase):
         return sympy.ImmutableMatrix(expr)
+    if isinstance(expr, sympy.Basic):
+        return expr
+    if hasattr(expr, "__len__") and not isinstance(expr, (str, bytes)):
+        return tuple(_freeze(e) for e in expr)
     return expr
 
 
@@ -376,112 +859,5 @@ def _cached(expr, variables):
 
 
 def interval_function(expr, variables):
-    """A cached :class:`IntervalFunction` for ``expr`` over ``variables``."""
+    """A cached :class:`IntervalFunction` for ``expr`` (scalar, Matrix or sequence) over ``variables``."""
     return _cached(_freeze(expr), tuple(variables))
-
-
-def bound_range(fn, lower, upper, tol=1e-9, budget=4096, backend="fast"):
-    """Range enclosure by bisection, to an overestimation tolerance or a work budget.
-
-    Bisects the box (widest coordinate first, relative to the starting box) and returns the hull
-    of the pieces' enclosures (natural and mean-value forms intersected).  A piece is refined
-    only while it can still hold an extreme: its lower end is below the best rigorous upper
-    bound of the minimum (the enclosures at the pieces' midpoints), or symmetrically.  Stops
-    when, for every entry, outer bound and best inner estimate differ by at most ``tol``, or
-    when ``budget`` pieces have been evaluated.
-
-    Returns
-    -------
-    lo, hi : ndarray
-        Shaped like the expression; ``lo <= f(x) <= hi`` for every ``x`` in the box.
-    info : dict
-        ``pieces`` (evaluated), ``gap`` (largest outer - inner difference), ``converged``.
-    """
-    lower, upper = _check_box(lower, upper, fn.n)
-    if not (np.all(np.isfinite(lower)) and np.all(np.isfinite(upper))):
-        raise IntervalError("bound_range: expected a bounded box (finite corners)")
-    scale = np.where(upper > lower, upper - lower, 1.0)
-    def evaluate(lo, hi):
-        if backend == "mpmath":
-            a, b = fn.reference_batch(lo, hi)
-            return a.reshape(lo.shape[0], -1), b.reshape(lo.shape[0], -1)
-        return fn._enclose_flat(lo, hi)
-    active_lo = lower[None, :]
-    active_hi = upper[None, :]
-    frozen_lo = np.full(fn.size, np.inf)
-    frozen_hi = np.full(fn.size, -np.inf)
-    inner_min = np.full(fn.size, np.inf)     # rigorous upper bounds of the true minimum
-    inner_max = np.full(fn.size, -np.inf)
-    pieces = 0
-    while True:
-        elo, ehi = evaluate(active_lo, active_hi)
-        mid = np.clip(active_lo + 0.5 * (active_hi - active_lo), active_lo, active_hi)
-        mlo, mhi = evaluate(mid, mid)
-        pieces += active_lo.shape[0]
-        inner_min = np.minimum(inner_min, mhi.min(axis=0))
-        inner_max = np.maximum(inner_max, mlo.max(axis=0))
-        out_lo = np.minimum(frozen_lo, elo.min(axis=0))
-        out_hi = np.maximum(frozen_hi, ehi.max(axis=0))
-        gap = np.max(np.maximum(inner_min - out_lo, out_hi - inner_max))
-        if gap <= tol or pieces >= budget:
-            break
-        need = ((elo < inner_min) | (ehi > inner_max)).any(axis=1)
-        frozen_lo = np.minimum(frozen_lo, elo[~need].min(axis=0, initial=np.inf))
-        frozen_hi = np.maximum(frozen_hi, ehi[~need].max(axis=0, initial=-np.inf))
-        if not need.any():
-            break
-        lo_n, hi_n = active_lo[need], active_hi[need]
-        room = max(1, (budget - pieces) // 2)
-        if lo_n.shape[0] > room:
-            # keep the pieces that matter most; fold the rest into the frozen hull
-            order = np.argsort(-np.max(np.maximum(inner_min - elo[need], ehi[need] - inner_max), axis=1))
-            rest = order[room:]
-            frozen_lo = np.minimum(frozen_lo, elo[need][rest].min(axis=0))
-            frozen_hi = np.maximum(frozen_hi, ehi[need][rest].max(axis=0))
-            lo_n, hi_n = lo_n[order[:room]], hi_n[order[:room]]
-        axis = np.argmax((hi_n - lo_n) / scale, axis=1)
-        rows = np.arange(lo_n.shape[0])
-        cut = np.clip(lo_n[rows, axis] + 0.5 * (hi_n[rows, axis] - lo_n[rows, axis]), lo_n[rows, axis], hi_n[rows, axis])
-        left_hi = hi_n.copy()
-        left_hi[rows, axis] = cut
-        right_lo = lo_n.copy()
-        right_lo[rows, axis] = cut
-        active_lo = np.concatenate([lo_n, right_lo])
-        active_hi = np.concatenate([left_hi, hi_n])
-    info = {"pieces": int(pieces), "gap": float(gap), "converged": bool(gap <= tol)}
-    shape = fn.shape
-    return out_lo.reshape(shape), out_hi.reshape(shape), info
-
-
-def enclose(expr, variables, lower, upper, backend="fast", form="both", tol=None, budget=None):
-    """Rigorous enclosure of a SymPy scalar or matrix over the box ``[lower, upper]`` (DESIGN §5).
-
-    Parameters
-    ----------
-    expr : sympy.Expr or sympy.MatrixBase
-    variables : sequence of sympy.Symbol
-    lower, upper : array_like, shape (n,)
-    backend : {"fast", "mpmath"}
-    form : {"both", "natural", "centred"}
-        Natural form, mean-value form, or both intersected (default).
-    tol, budget : float, int, optional
-        If either is given, bisect with :func:`bound_range` to that overestimation tolerance
-        and number of pieces.
-
-    Returns
-    -------
-    lo, hi : ndarray
-        Float arrays shaped like ``expr`` with ``lo <= value <= hi`` at every point of the box.
-    """
-    if backend not in BACKENDS:
-        raise IntervalError(f"unknown backend {backend!r}: expected one of {', '.join(BACKENDS)}")
-    fn = interval_function(expr, variables)
-    lower = np.asarray(lower, dtype=float)
-    upper = np.asarray(upper, dtype=float)
-    if lower.ndim != 1:
-        raise DimensionError(f"expected lower and upper of shape ({fn.n},), got {lower.shape}")
-    if tol is not None or budget is not None:
-        lo, hi, _ = bound_range(fn, lower, upper, tol=1e-9 if tol is None else tol,
-                                budget=4096 if budget is None else budget, backend=backend)
-        return lo, hi
-    return fn.evaluate(lower, upper, backend=backend, form=form)

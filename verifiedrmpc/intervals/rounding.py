@@ -1,9 +1,21 @@
 """Directed rounding: the one place where floats are stepped outward.
 
-All outward rounding in the package goes through these helpers.  They rest on IEEE 754
+All outward rounding of the interval layer goes through these helpers.  They rest on IEEE 754
 binary64 with round-to-nearest (the default, never changed here): the computed result of a
 correctly rounded operation lies within half an ulp of the true value, so one ``nextafter``
 step away from it bounds the true value on that side.
+
+``step`` is that primitive itself (``math.nextafter``, a C function): ``step(x, -INF)`` is the
+largest double below ``x``, ``step(x, INF)`` the smallest above.  The one-box interval
+operations, which run once per instruction of a program, bind it to a local name instead of
+calling :func:`down` / :func:`up` (a Python-level call each); the batch operations use
+:func:`down_array` / :func:`up_array`.
+
+Exact zeros.  A sum or difference of two doubles that rounds to ``0`` is exactly ``0`` (with
+gradual underflow, ``a + b`` rounds to zero only when ``a = -b``), so it needs no step:
+:func:`sum_down` / :func:`sum_up` and their array versions keep such a bound at ``0``.  This
+matters for domain decisions: ``sqrt(x - 1)`` on ``x in [1, 2]`` must see the argument
+``[0, 1]``, not ``[-5e-324, 1]``.
 """
 
 import math
@@ -13,21 +25,46 @@ import mpmath
 import numpy as np
 from mpmath import libmp
 
-__all__ = ["down", "up", "down_array", "up_array", "fraction_enclosure", "mpf_down", "mpf_up", "PI_LO", "PI_HI", "HALF_PI_HI"]
+__all__ = ["INF", "MAXF", "step", "down", "up", "down_array", "up_array", "sum_down", "sum_up",
+           "sum_down_array", "sum_up_array", "fraction_enclosure", "fraction_magnitude_up",
+           "mpf_down", "mpf_up", "PI_LO", "PI_HI", "HALF_PI_HI"]
 
-_INF = math.inf
-down = lambda x: math.nextafter(x, -_INF)  # noqa: E731 - the hot path wants a plain callable
-up = lambda x: math.nextafter(x, _INF)  # noqa: E731
+INF = math.inf
+MAXF = float(np.finfo(float).max)
+step = math.nextafter
+down = lambda x: step(x, -INF)  # noqa: E731 - a plain callable for the non-hot uses
+up = lambda x: step(x, INF)  # noqa: E731
+_np_step = np.nextafter
 
 
 def down_array(x):
     """One step toward -inf, elementwise (NumPy arrays or scalars)."""
-    return np.nextafter(x, -_INF)
+    return _np_step(x, -INF)
 
 
 def up_array(x):
     """One step toward +inf, elementwise (NumPy arrays or scalars)."""
-    return np.nextafter(x, _INF)
+    return _np_step(x, INF)
+
+
+def sum_down(s):
+    """Lower bound of a sum or difference of two doubles computed as ``s`` (``0`` is exact)."""
+    return step(s, -INF) if s else 0.0
+
+
+def sum_up(s):
+    """Upper bound of a sum or difference of two doubles computed as ``s`` (``0`` is exact)."""
+    return step(s, INF) if s else 0.0
+
+
+def sum_down_array(s):
+    """:func:`sum_down` elementwise."""
+    return np.where(s == 0, 0.0, _np_step(s, -INF))
+
+
+def sum_up_array(s):
+    """:func:`sum_up` elementwise."""
+    return np.where(s == 0, 0.0, _np_step(s, INF))
 
 
 def fraction_enclosure(value):
@@ -36,9 +73,9 @@ def fraction_enclosure(value):
     try:
         f = float(q)                   # nearest double (Python rounds Fraction correctly)
     except OverflowError:
-        f = _INF if q > 0 else -_INF
+        f = INF if q > 0 else -INF
     if math.isinf(f):
-        return (np.finfo(float).max, _INF) if q > 0 else (-_INF, -np.finfo(float).max)
+        return (MAXF, INF) if q > 0 else (-INF, -MAXF)
     exact = Fraction(f)
     if exact == q:
         return f, f
@@ -47,11 +84,17 @@ def fraction_enclosure(value):
     return down(f), f
 
 
+def fraction_magnitude_up(value):
+    """Smallest double ``>= |value|`` for an exact rational."""
+    lo, hi = fraction_enclosure(abs(Fraction(value)))
+    return hi
+
+
 def mpf_down(x):
     """Largest double <= the mpmath number ``x`` (an ``mpf``)."""
     f = libmp.to_float(x._mpf_, rnd=libmp.round_floor)
     if math.isinf(f) and f > 0:
-        return float(np.finfo(float).max)
+        return MAXF
     while mpmath.mpf(f) > x:
         f = down(f)
     return f
@@ -61,7 +104,7 @@ def mpf_up(x):
     """Smallest double >= the mpmath number ``x`` (an ``mpf``)."""
     f = libmp.to_float(x._mpf_, rnd=libmp.round_ceiling)
     if math.isinf(f) and f < 0:
-        return -float(np.finfo(float).max)
+        return -MAXF
     while mpmath.mpf(f) < x:
         f = up(f)
     return f

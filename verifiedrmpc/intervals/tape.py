@@ -3,11 +3,21 @@
 A tape is data, not source code: a list of instructions ``(op, out, a, b)`` over registers,
 in topological order, with common subexpressions shared.  Registers ``0 .. n-1`` hold the
 variables.  Constants are exact (rationals, ``pi``) and each backend encloses them outwardly
-itself.  Both backends (:mod:`.fast`, :mod:`.reference`) run the same tape.
+itself.  All backends (:mod:`.fast`, :mod:`.reference`) run the same tape.
 
 Operations: ``const add sub mul div neg recip sqr powi sqrt powr exp log sin cos tan sinh cosh
-tanh asin acos atan abs sign``.  ``b`` is the second operand's register for binary operations,
-an ``int`` exponent for ``powi``, a ``Fraction`` for ``powr`` and ``const``.
+tanh asin acos atan asinh atanh abs sign``.  ``b`` is the second operand's register for binary
+operations, an ``int`` exponent for ``powi``, a ``Fraction`` for ``powr`` and ``const``.
+
+Powers: an integer exponent (also an integer-valued Float, ``x**2.0``) is ``sqr``/``powi``
+(with ``recip`` when negative), real everywhere except at ``0**-k``; a half-integer one goes
+through ``sqrt``; any other rational (a non-integer Float is its exact binary rational) is
+``powr``, defined for a base ``>= 0`` (``> 0`` for a negative exponent); a non-constant
+exponent is ``exp(e * log(b))``, defined for ``b > 0`` only.
+
+``labels[r]`` is the SymPy sub-expression whose evaluation produced register ``r`` (the
+evaluators name it in a :class:`verifiedrmpc.errors.DomainError`); :func:`describe` turns it
+into text.
 """
 
 from dataclasses import dataclass
@@ -17,12 +27,13 @@ import sympy
 
 from ..errors import IntervalError
 
-__all__ = ["Tape", "compile_tape", "gradient_tape", "UNARY_FUNCTIONS", "MAX_TAPE_LENGTH"]
+__all__ = ["Tape", "compile_tape", "describe", "UNARY_FUNCTIONS", "MAX_TAPE_LENGTH"]
 
 UNARY_FUNCTIONS = {
     sympy.exp: "exp", sympy.log: "log", sympy.sin: "sin", sympy.cos: "cos", sympy.tan: "tan",
     sympy.sinh: "sinh", sympy.cosh: "cosh", sympy.tanh: "tanh", sympy.asin: "asin",
-    sympy.acos: "acos", sympy.atan: "atan", sympy.Abs: "abs", sympy.sign: "sign",
+    sympy.acos: "acos", sympy.atan: "atan", sympy.asinh: "asinh", sympy.atanh: "atanh",
+    sympy.Abs: "abs", sympy.sign: "sign",
 }
 
 MAX_TAPE_LENGTH = 200_000
@@ -30,25 +41,40 @@ MAX_TAPE_LENGTH = 200_000
 
 @dataclass(frozen=True)
 class Tape:
-    """A compiled straight-line program; ``outputs`` are registers in row-major order of ``shape``."""
+    """A compiled straight-line program; ``outputs`` are registers in row-major order of ``shape``.
+
+    ``labels`` has one entry per register: the SymPy sub-expression (or a text) it computes.
+    """
 
     n_vars: int
     code: tuple
     n_registers: int
     outputs: tuple
     shape: tuple
+    labels: tuple = ()
 
     def __len__(self):
         return len(self.code)
 
 
+def describe(label):
+    """Text of a register label (a SymPy expression, a text, ``("derivative of", label)`` or ``None``)."""
+    if label is None:
+        return "an intermediate"
+    if isinstance(label, tuple):
+        return f"{label[0]} {describe(label[1])}"
+    return str(label)
+
+
 class _Code:
     """A growing list of instructions that reuses identical ones (common subexpressions)."""
 
-    def __init__(self, code, memo, next_register):
+    def __init__(self, code, memo, next_register, labels):
         self.code = code
         self.memo = memo
         self.next = next_register
+        self.labels = labels
+        self.label = None              # label given to the instructions emitted now
 
     def emit(self, op, a=-1, b=-1):
         key = (op, a, b)
@@ -57,6 +83,7 @@ class _Code:
         out = self.next
         self.next += 1
         self.code.append((op, out, a, b))
+        self.labels.append(self.label)
         self.memo[key] = out
         if len(self.code) > MAX_TAPE_LENGTH:
             raise IntervalError(f"expression too large to compile: more than {MAX_TAPE_LENGTH} operations")
@@ -68,14 +95,19 @@ class _Code:
 
 class _Emitter(_Code):
     def __init__(self, variables):
-        super().__init__([], {}, len(variables))
+        super().__init__([], {}, len(variables), list(variables))
         self.index = {v: i for i, v in enumerate(variables)}
 
     def node(self, e):
         key = ("expr", e)
         if key in self.memo:
             return self.memo[key]
-        reg = self._node(e)
+        outer = self.label
+        self.label = e
+        try:
+            reg = self._node(e)
+        finally:
+            self.label = outer
         self.memo[key] = reg
         return reg
 
@@ -92,12 +124,11 @@ class _Emitter(_Code):
         if e is sympy.E:
             return self.emit("exp", self.const(Fraction(1)))
         if isinstance(e, sympy.Float):
-            p, q = sympy.Rational(e).as_numer_denom()
-            return self.const(Fraction(int(p), int(q)))
+            return self.const(_float_fraction(e))
         if e.is_Add:
             args = list(e.args)
             # constants first (SymPy order), then fold left
-            acc = self._term(args[0])
+            acc = self.node(args[0])
             for t in args[1:]:
                 acc = self._add_term(acc, t)
             return acc
@@ -121,9 +152,6 @@ class _Emitter(_Code):
                 return self.emit(name, self.node(e.args[0]))
         raise IntervalError(f"cannot compile {e} ({type(e).__name__}) into an interval evaluator")
 
-    def _term(self, t):
-        return self.node(t)
-
     def _add_term(self, acc, t):
         # a + (-1)*y  ->  a - y
         coeff, rest = t.as_coeff_Mul()
@@ -138,6 +166,9 @@ class _Emitter(_Code):
         return self.emit("mul", acc, self.node(fct))
 
     def _pow(self, base, exponent):
+        if isinstance(exponent, sympy.Float):
+            q = _float_fraction(exponent)
+            exponent = sympy.Integer(q.numerator) if q.denominator == 1 else sympy.Rational(q.numerator, q.denominator)
         if exponent.is_Integer:
             k = int(exponent)
             if k == 0:
@@ -158,151 +189,59 @@ class _Emitter(_Code):
                     r = self.emit("powi", r, mag)
                 return self.emit("recip", r) if p < 0 else r
             return self.emit("powr", b, Fraction(p, q))
-        # general power b**e = exp(e log b), defined for b > 0
-        return self.emit("exp", self.node(exponent * sympy.log(base)))
+        # general power b**e = exp(e log b), defined for b > 0; its log carries this label
+        log_b = self.emit("log", self.node(base))
+        return self.emit("exp", self.emit("mul", self.node(exponent), log_b))
+
+
+def _float_fraction(e):
+    """The exact binary rational of a SymPy Float."""
+    p, q = sympy.Rational(e).as_numer_denom()
+    return Fraction(int(p), int(q))
 
 
 def compile_tape(expr, variables):
-    """Compile a SymPy scalar or Matrix over ``variables`` (a sequence of Symbols) into a Tape."""
+    """Compile a SymPy scalar, Matrix or sequence over ``variables`` (Symbols) into a Tape.
+
+    A sequence of scalars gives shape ``(k,)``; a sequence of equal-length sequences is a matrix.
+    """
     variables = tuple(variables)
     if len(set(variables)) != len(variables):
         raise IntervalError("variables must be distinct symbols")
-    if isinstance(expr, sympy.MatrixBase):
-        shape = tuple(expr.shape)
-        entries = list(expr)
-    elif isinstance(expr, (list, tuple)):
-        entries = [_as_basic(e) for e in expr]
-        shape = (len(entries),)
-    else:
-        shape = ()
-        entries = [_as_basic(expr)]
+    if not all(isinstance(v, sympy.Symbol) for v in variables):
+        raise IntervalError("variables must be SymPy symbols, found "
+                            + ", ".join(sorted({type(v).__name__ for v in variables if not isinstance(v, sympy.Symbol)})))
+    shape, entries = _entries(expr)
     em = _Emitter(variables)
     outputs = tuple(em.node(e) for e in entries)
-    return Tape(n_vars=len(variables), code=tuple(em.code), n_registers=em.next, outputs=outputs, shape=shape)
+    return Tape(n_vars=len(variables), code=tuple(em.code), n_registers=em.next, outputs=outputs,
+                shape=shape, labels=tuple(em.labels))
+
+
+def _entries(expr):
+    """(shape, flat row-major entries) of a scalar, a Matrix or a (nested) sequence."""
+    if isinstance(expr, sympy.MatrixBase):
+        return tuple(expr.shape), [_as_basic(e) for e in expr]
+    if isinstance(expr, sympy.Basic):
+        return (), [expr]
+    if hasattr(expr, "__len__") and not isinstance(expr, (str, bytes)):
+        items = list(expr)
+        if items and all(hasattr(r, "__len__") and not isinstance(r, (str, bytes, sympy.Basic)) for r in items):
+            rows = [list(r) for r in items]
+            if len({len(r) for r in rows}) != 1:
+                raise IntervalError(f"expected rows of equal length, found lengths {sorted({len(r) for r in rows})}")
+            return (len(rows), len(rows[0])), [_as_basic(e) for r in rows for e in r]
+        return (len(items),), [_as_basic(e) for e in items]
+    return (), [_as_basic(expr)]
 
 
 def _as_basic(e):
     if isinstance(e, sympy.Basic):
+        if isinstance(e, sympy.MatrixBase):
+            raise IntervalError("expected scalar entries, found a nested Matrix")
         return e
-    if isinstance(e, (int, float, Fraction)) and not isinstance(e, bool):
+    if isinstance(e, (int, Fraction)) and not isinstance(e, bool):
         return sympy.Rational(e)
+    if isinstance(e, float):
+        return sympy.Float(e)
     raise IntervalError(f"expected a SymPy expression or Matrix, found {type(e).__name__}")
-
-
-class _Builder(_Code):
-    """Appends instructions to a copy of a tape (for its derivatives)."""
-
-    def __init__(self, tape):
-        super().__init__(list(tape.code), {(op, a, b): out for op, out, a, b in tape.code}, tape.n_registers)
-
-    def const(self, value):
-        return self.emit("const", -1, Fraction(value))
-
-    # structural zeros are None
-    def add(self, x, y):
-        if x is None:
-            return y
-        if y is None:
-            return x
-        return self.emit("add", x, y)
-
-    def sub(self, x, y):
-        if y is None:
-            return x
-        if x is None:
-            return self.emit("neg", y)
-        return self.emit("sub", x, y)
-
-    def mul(self, x, y):
-        if x is None or y is None:
-            return None
-        return self.emit("mul", x, y)
-
-    def neg(self, x):
-        return None if x is None else self.emit("neg", x)
-
-    def div(self, x, y):
-        return None if x is None else self.emit("div", x, y)
-
-
-def gradient_tape(tape):
-    """A tape computing the entries of ``tape`` and then their gradients (forward mode).
-
-    Outputs: the original outputs, then for each of them the ``n`` partial derivatives (row-
-    major).  Each instruction's derivative is written with the chain rule in terms of the
-    primal registers, so the result has O(length x n) instructions and shares every
-    subexpression; symbolic differentiation of nested expressions, by contrast, can grow
-    exponentially.  ``abs`` differentiates to ``sign`` (a valid slope enclosure: abs is
-    Lipschitz); ``sign`` has no derivative, so a tape using it on a varying argument raises.
-    """
-    n = tape.n_vars
-    bld = _Builder(tape)
-    grads = {}
-    for i in range(n):
-        grads[i] = [bld.const(1) if j == i else None for j in range(n)]
-    for op, out, a, b in tape.code:
-        if op == "const":
-            grads[out] = [None] * n
-            continue
-        da = grads[a]
-        db = grads[b] if op in ("add", "sub", "mul", "div") else None
-        grads[out] = [_derivative(bld, op, out, a, b, da[j], None if db is None else db[j]) for j in range(n)]
-    outputs = list(tape.outputs)
-    for r in tape.outputs:
-        outputs.extend(grads[r][j] if grads[r][j] is not None else bld.const(0) for j in range(n))
-    return Tape(n_vars=n, code=tuple(bld.code), n_registers=bld.next, outputs=tuple(outputs),
-                shape=(len(outputs),))
-
-
-def _derivative(bld, op, out, a, b, da, db):
-    """Register of d(out) given the primal registers and the operands' derivatives."""
-    if op == "add":
-        return bld.add(da, db)
-    if op == "sub":
-        return bld.sub(da, db)
-    if op == "mul":
-        return bld.add(bld.mul(da, b), bld.mul(a, db))
-    if op == "div":                      # d(a/b) = (da - (a/b) db) / b
-        return bld.div(bld.sub(da, bld.mul(out, db)), b)
-    if da is None:
-        return None
-    if op == "neg":
-        return bld.neg(da)
-    if op == "recip":                    # d(1/a) = -(1/a)^2 da
-        return bld.neg(bld.mul(bld.emit("sqr", out), da))
-    if op == "sqr":
-        return bld.mul(bld.mul(bld.const(2), a), da)
-    if op == "powi":
-        lower = a if b == 2 else (bld.emit("sqr", a) if b == 3 else bld.emit("powi", a, b - 1))
-        return bld.mul(bld.mul(bld.const(b), lower), da)
-    if op == "powr":
-        return bld.mul(bld.mul(bld.const(b), bld.emit("powr", a, b - 1)), da)
-    if op == "sqrt":
-        return bld.div(da, bld.mul(bld.const(2), out))
-    if op == "exp":
-        return bld.mul(out, da)
-    if op == "log":
-        return bld.div(da, a)
-    if op == "sin":
-        return bld.mul(bld.emit("cos", a), da)
-    if op == "cos":
-        return bld.neg(bld.mul(bld.emit("sin", a), da))
-    if op == "tan":
-        return bld.mul(bld.add(bld.const(1), bld.emit("sqr", out)), da)
-    if op == "sinh":
-        return bld.mul(bld.emit("cosh", a), da)
-    if op == "cosh":
-        return bld.mul(bld.emit("sinh", a), da)
-    if op == "tanh":
-        return bld.mul(bld.sub(bld.const(1), bld.emit("sqr", out)), da)
-    if op in ("asin", "acos"):
-        root = bld.emit("sqrt", bld.sub(bld.const(1), bld.emit("sqr", a)))
-        d = bld.div(da, root)
-        return d if op == "asin" else bld.neg(d)
-    if op == "atan":
-        return bld.div(da, bld.add(bld.const(1), bld.emit("sqr", a)))
-    if op == "abs":
-        return bld.mul(bld.emit("sign", a), da)
-    if op == "sign":
-        raise IntervalError("sign() of a varying argument has no derivative: no mean-value form")
-    raise IntervalError(f"no derivative rule for {op!r}")
