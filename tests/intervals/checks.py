@@ -1,21 +1,57 @@
-"""The containment checker shared by the interval tests, with a count of the checks made.
+"""The checkers shared by the interval tests, with counts of the checks made.
 
 ``high_precision(expr, variables)`` evaluates SymPy at 200 bits (mpmath) at exact double
 points; ``check_contains`` asserts ``lo <= value <= hi`` exactly (mpf comparisons, no tolerance).
+
+The decorated rule (:class:`Decorated`): an evaluation on a box either returns an enclosure --
+and then no intermediate of the SymPy expression may be non-real at any sampled point of the box
+(checked at 200 bits) and every sampled value must lie in it -- or raises ``DomainError``, which
+must be justified: the error names a sub-expression of the expression whose domain condition
+its argument's enclosure (recomputed on its own, same backend) violates, and where a sampled
+point has a non-real intermediate at 200 bits, that point is counted as a witness.
 """
+
+import math
+from fractions import Fraction
 
 import mpmath
 import numpy as np
 import sympy
 
-COUNT = {"checks": 0}
+import verifiedrmpc as vr
+from verifiedrmpc.intervals import interval_function
+
+COUNT = {"checks": 0, "decorated": 0, "domain_errors": 0, "witnessed": 0}
 HP_PREC = 200
+TRIG_ARG_LIMIT = 2.0 ** 20
+
+
+def _entries(expr):
+    if isinstance(expr, sympy.MatrixBase):
+        return list(expr)
+    if isinstance(expr, (list, tuple)):
+        return [e for row in expr for e in (row if isinstance(row, (list, tuple)) else [row])]
+    return [expr]
+
+
+def _real(v):
+    """v as a real mpf, or None (complex with a nonzero imaginary part, or not a number)."""
+    if isinstance(v, mpmath.mpc):
+        if v.imag != 0:
+            return None
+        v = v.real
+    try:
+        return mpmath.mpf(v)
+    except (TypeError, ValueError):
+        return None
 
 
 def high_precision(expr, variables):
-    """A callable: point (sequence of floats) -> list of mpf values at 200 bits (flat, row-major)."""
-    entries = list(expr) if isinstance(expr, sympy.MatrixBase) else [expr]
-    fns = [sympy.lambdify(variables, e, "mpmath") for e in entries]
+    """A callable: point (sequence of floats) -> list of mpf values at 200 bits (flat, row-major).
+
+    An entry is None where SymPy's value is not a real number (complex, or an exception).
+    """
+    fns = [sympy.lambdify(variables, e, "mpmath") for e in _entries(expr)]
 
     def value(point):
         with mpmath.workprec(HP_PREC):
@@ -23,9 +59,8 @@ def high_precision(expr, variables):
             out = []
             for fn in fns:
                 try:
-                    v = fn(*args)
-                    v = mpmath.mpf(v) if not isinstance(v, mpmath.mpc) else v
-                except (ZeroDivisionError, ValueError):
+                    v = _real(fn(*args))
+                except (ZeroDivisionError, ValueError, OverflowError):
                     v = None
                 out.append(v)
             return out
@@ -33,13 +68,13 @@ def high_precision(expr, variables):
 
 
 def check_contains(lo, hi, values, context=""):
-    """Assert every defined real value lies in [lo, hi]; counts one check per entry."""
+    """Assert every value is a real number in [lo, hi]; counts one check per entry."""
     lo = np.asarray(lo, dtype=float).ravel()
     hi = np.asarray(hi, dtype=float).ravel()
     assert lo.size == len(values), (lo.size, len(values))
     for i, v in enumerate(values):
-        if v is None or isinstance(v, mpmath.mpc) or not mpmath.isfinite(v):
-            continue                        # undefined at this point: nothing to enclose
+        assert v is not None and mpmath.isfinite(v), \
+            f"{context}: entry {i}: an enclosure [{lo[i]!r}, {hi[i]!r}] was returned where the value is {v}"
         COUNT["checks"] += 1
         ok = mpmath.mpf(float(lo[i])) <= v <= mpmath.mpf(float(hi[i]))
         assert ok, f"{context}: entry {i}: {mpmath.nstr(v, 30)} not in [{lo[i]!r}, {hi[i]!r}]"
@@ -61,3 +96,184 @@ def corners_and_points(lo, hi, fractions):
         p = lo + (hi - lo) * np.asarray(f[:n], dtype=float)
         pts.append(np.clip(p, lo, hi))
     return pts
+
+
+# ----------------------------------------------------------------------- domain conditions
+# kinds: nonneg (>= 0), pos (> 0), nonzero, unit ([-1, 1]), open_unit ((-1, 1)), tan (no pole)
+OP_KINDS = {"sqrt": {"nonneg", "pos"}, "recip": {"nonzero", "pos"}, "div": {"nonzero", "pos"},
+            "log": {"pos"}, "powr": {"nonneg", "pos"}, "asin": {"unit"}, "acos": {"unit"},
+            "atanh": {"open_unit"}, "tan": {"tan"}}
+
+
+def _exponent(e):
+    """A Pow exponent as an exact Fraction, or None when it is not a number."""
+    if e.is_Rational:
+        return Fraction(int(e.p), int(e.q))
+    if isinstance(e, sympy.Float):
+        p, q = sympy.Rational(e).as_numer_denom()
+        return Fraction(int(p), int(q))
+    return None
+
+
+def _pow_condition(base, exp):
+    q = _exponent(exp)
+    if q is None:
+        return ("pos", base)                    # exp(e log b)
+    if q.denominator == 1:
+        return ("nonzero", base) if q < 0 else None
+    return ("nonneg", base) if q > 0 else ("pos", base)
+
+
+def node_conditions(node):
+    """Domain conditions of one SymPy node: a list of (kind, argument)."""
+    out = []
+    if node.is_Pow:
+        c = _pow_condition(node.base, node.exp)
+        if c:
+            out.append(c)
+    elif node.is_Mul:
+        for f in node.args:
+            if f.is_Pow:
+                c = _pow_condition(f.base, f.exp)
+                if c and c[0] != "nonneg":
+                    out.append(c)
+    elif isinstance(node, sympy.log):
+        out.append(("pos", node.args[0]))
+    elif isinstance(node, (sympy.asin, sympy.acos)):
+        out.append(("unit", node.args[0]))
+    elif isinstance(node, sympy.atanh):
+        out.append(("open_unit", node.args[0]))
+    elif isinstance(node, sympy.tan):
+        out.append(("tan", node.args[0]))
+    return out
+
+
+def point_violates(kind, v):
+    """Is the 200-bit value v of an argument outside the domain (None: not real)?"""
+    if v is None:
+        return True
+    if kind == "nonneg":
+        return v < 0
+    if kind == "pos":
+        return v <= 0
+    if kind == "nonzero":
+        return v == 0
+    if kind == "unit":
+        return v < -1 or v > 1
+    if kind == "open_unit":
+        return v <= -1 or v >= 1
+    return False                                # a double is never a pole of tan
+
+
+def enclosure_violates(kind, lo, hi):
+    """Does the enclosure [lo, hi] of an argument reach outside the domain?"""
+    if kind == "nonneg":
+        return lo < 0
+    if kind == "pos":
+        return lo <= 0
+    if kind == "nonzero":
+        return lo <= 0 <= hi
+    if kind == "unit":
+        return lo < -1 or hi > 1
+    if kind == "open_unit":
+        return lo <= -1 or hi >= 1
+    if kind == "tan":
+        if not (abs(lo) <= TRIG_ARG_LIMIT and abs(hi) <= TRIG_ARG_LIMIT):
+            return True
+        with mpmath.workprec(120):
+            slack = mpmath.mpf("4e-8")
+            k = mpmath.ceil((mpmath.mpf(lo) - slack - mpmath.pi / 2) / mpmath.pi)
+            return mpmath.pi / 2 + k * mpmath.pi <= mpmath.mpf(hi) + slack
+    raise AssertionError(kind)
+
+
+class Decorated:
+    """The decorated-enclosure rule for one expression over ``variables`` (module docstring)."""
+
+    def __init__(self, expr, variables):
+        self.expr = expr
+        self.variables = tuple(variables)
+        self.value = high_precision(expr, variables)
+        self.conditions = []                    # (node, kind, argument, callable at 200 bits)
+        seen = set()
+        for entry in _entries(expr):
+            for node in sympy.preorder_traversal(entry):
+                if node in seen or not isinstance(node, sympy.Basic):
+                    continue
+                seen.add(node)
+                for kind, arg in node_conditions(node):
+                    self.conditions.append((node, kind, arg, sympy.lambdify(self.variables, arg, "mpmath")))
+        self.by_text = {}
+        for c in self.conditions:
+            self.by_text.setdefault(str(c[0]), []).append(c)
+
+    def violations(self, point):
+        """Texts of the nodes with a domain condition violated at ``point`` (200 bits)."""
+        if not self.conditions:
+            return []
+        out = []
+        with mpmath.workprec(HP_PREC):
+            args = [mpmath.mpf(float(p)) for p in point]
+            for node, kind, arg, fn in self.conditions:
+                try:
+                    v = _real(fn(*args))
+                except (ZeroDivisionError, ValueError, OverflowError):
+                    v = None
+                if point_violates(kind, v):
+                    out.append(str(node))
+        return out
+
+    def sample(self, points):
+        """Per point: (point, 200-bit values, violated conditions); compute once, check many."""
+        return [(p, self.value(p), self.violations(p)) for p in points]
+
+    def check(self, evaluate, lo, hi, samples, context, backend="fast"):
+        """Run ``evaluate()`` (-> (lo, hi), flat or shaped) and apply the decorated rule.
+
+        ``samples`` from :meth:`sample`.  Returns "enclosure" or "domain".
+        """
+        try:
+            a, b = evaluate()
+        except vr.DomainError as err:
+            self.justify(err, lo, hi, samples, context, backend)
+            return "domain"
+        for point, values, bad in samples:
+            assert not bad, (f"{context}: an enclosure was returned on [{list(lo)}, {list(hi)}] although "
+                             f"{bad[0]} is not real at the point {list(point)}")
+            check_contains(a, b, values, context)
+            COUNT["decorated"] += 1
+        return "enclosure"
+
+    def justify(self, err, lo, hi, samples, context, backend="fast"):
+        """Assert that a DomainError is justified (module docstring); counts it."""
+        assert err.expression in self.by_text, \
+            f"{context}: DomainError names {err.expression!r}, which is not a sub-expression with a domain: {err}"
+        kinds = OP_KINDS[err.operation]
+        candidates = [c for c in self.by_text[err.expression] if c[1] in kinds]
+        assert candidates, f"{context}: {err.operation} does not match the domain of {err.expression}: {err}"
+        assert any(enclosure_violates(c[1], *err.argument) for c in candidates), \
+            f"{context}: the argument enclosure {err.argument} in the error is inside the domain: {err}"
+        ok = False
+        for node, kind, arg, _ in candidates:
+            fn = interval_function(arg, self.variables)
+            alo, ahi = fn.evaluate(np.asarray(lo, float), np.asarray(hi, float), backend=backend, form="natural")
+            if enclosure_violates(kind, float(alo), float(ahi)):
+                ok = True
+                break
+        assert ok, (f"{context}: the argument of {err.expression}, enclosed on its own ({backend}), stays in the "
+                    f"domain: {err}")
+        COUNT["domain_errors"] += 1
+        COUNT["decorated"] += 1
+        if any(bad for _, _, bad in samples):
+            COUNT["witnessed"] += 1
+
+
+def decorated_summary():
+    c = COUNT
+    return (f"decorated enclosure checks (enclosure contains the 200-bit value, or DomainError justified): "
+            f"{c['decorated']} ({c['decorated'] - c['domain_errors']} containment, {c['domain_errors']} "
+            f"DomainErrors justified, {c['witnessed']} of them with a sampled witness point)")
+
+
+def finite(x):
+    return math.isfinite(float(x))

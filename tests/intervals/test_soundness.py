@@ -1,7 +1,10 @@
-"""Enclosures contain the 200-bit value: every emitted function of every embedded plant, and a
-list of hard expressions, on both backends and all three forms.
+"""Decorated enclosures: every emitted function of every embedded plant, and lists of hard and
+of domain-crossing expressions, on both backends, all three forms and both fast paths.
 
-Example counts are stated on each test (hypothesis, derandomized: the same boxes every run).
+On each box an evaluation either returns an enclosure that contains the 200-bit value at every
+sampled point (and no intermediate is non-real at a sampled point), or raises a justified
+DomainError (``checks.Decorated``).  Example counts are stated on each test (hypothesis,
+derandomized: the same boxes every run).
 """
 
 import functools
@@ -16,7 +19,7 @@ from hypothesis import strategies as st
 import verifiedrmpc as vr
 from verifiedrmpc.intervals import interval_function
 
-from .checks import check_contains, corners_and_points, high_precision
+from .checks import Decorated, check_contains, corners_and_points, high_precision
 
 PLANTS = ["manipulator", "manipulator-paper", "example2d", "coupled-oscillators"]
 SCALES = [0.0, 1e-15, 1e-9, 1e-4, 1e-2, 0.3, 1.0]
@@ -50,9 +53,10 @@ IDS = [f"{p}-{_emitted(p)[i][0]}" for p, i in CASES]
 
 def _box(lo, hi, centre, scale):
     centre = np.asarray(centre[:lo.size])
-    c = lo + (hi - lo) * centre
-    half = 0.5 * scale * (hi - lo)
-    return np.maximum(lo, c - half), np.minimum(hi, c + half)
+    with np.errstate(over="ignore"):          # regions up to 1.7e308: c + half may overflow
+        c = lo + (hi - lo) * centre
+        half = 0.5 * scale * (hi - lo)
+        return np.maximum(lo, c - half), np.minimum(hi, c + half)
 
 
 box_strategy = st.tuples(
@@ -62,48 +66,69 @@ box_strategy = st.tuples(
 )
 
 
+def _fast_paths(fn, lo, hi):
+    """The fast backend's evaluations of one box: (name, path, callable)."""
+    return [
+        ("natural", "batch", lambda: fn.natural_batch(lo, hi)),
+        ("centred", "batch", lambda: fn.centred_batch(lo, hi)),
+        ("both", "batch", lambda: fn.enclose_batch(lo, hi)),
+        ("one-box both", "box", lambda: fn.enclose_box(lo.tolist(), hi.tolist())),
+        ("one-box natural", "box", lambda: fn.natural_box(lo.tolist(), hi.tolist())),
+    ]
+
+
+def check_fast(dec, fn, lo, hi, samples, context):
+    """All fast evaluations under the decorated rule; within a path all raise or none does,
+    and decorated_batch's mask agrees with the batch path."""
+    outcome = {}
+    for name, path, ev in _fast_paths(fn, lo, hi):
+        outcome.setdefault(path, set()).add(dec.check(ev, lo, hi, samples, f"{context} fast {name}"))
+    assert all(len(v) == 1 for v in outcome.values()), (context, outcome)
+    _, _, defined = fn.decorated_batch(lo, hi)
+    assert bool(defined) == (outcome["batch"] == {"enclosure"}), (context, outcome, defined)
+    return outcome
+
+
+def check_reference(dec, fn, lo, hi, samples, context):
+    """The reference backend (both and natural forms) under the decorated rule."""
+    outcome = set()
+    for form in ("both", "natural"):
+        outcome.add(dec.check(lambda: fn.reference_box(list(lo), list(hi), form=form), lo, hi, samples,
+                              f"{context} mpmath {form}", backend="mpmath"))
+    assert len(outcome) == 1, (context, outcome)
+    return outcome
+
+
 @pytest.mark.parametrize("plant, index", CASES, ids=IDS)
 @settings(max_examples=30)
 @given(box=box_strategy)
-def test_fast_backend_contains_high_precision_values(plant, index, box):
-    """30 boxes per emitted function, 8 points each (4 corners + 4 interior), 3 forms."""
+def test_fast_backend_plants(plant, index, box):
+    """30 boxes per emitted function, 8 points each (4 corners + 4 interior), 3 forms, 2 paths."""
     label, expr, variables, rlo, rhi = _emitted(plant)[index]
     fn = interval_function(expr, variables)
-    value = _hp(plant, index)
+    dec = _decorated(plant, index)
     lo, hi = _box(rlo, rhi, box[0], box[1])
-    forms = {"natural": fn.natural_batch(lo, hi), "centred": fn.centred_batch(lo, hi),
-             "both": fn.enclose_batch(lo, hi)}
-    single = fn.enclose_box(list(lo), list(hi))
-    natural_single = fn.natural_box(list(lo), list(hi))
-    for point in corners_and_points(lo, hi, box[2]):
-        vals = value(point)
-        for name, (a, b) in forms.items():
-            check_contains(a, b, vals, f"{plant} {label} fast {name}")
-        check_contains(single[0], single[1], vals, f"{plant} {label} fast one-box")
-        check_contains(natural_single[0], natural_single[1], vals, f"{plant} {label} fast one-box natural")
+    samples = dec.sample(corners_and_points(lo, hi, box[2]))
+    check_fast(dec, fn, lo, hi, samples, f"{plant} {label}")
 
 
 @pytest.mark.parametrize("plant, index", CASES, ids=IDS)
 @settings(max_examples=6)
 @given(box=box_strategy)
-def test_reference_backend_contains_high_precision_values(plant, index, box):
+def test_reference_backend_plants(plant, index, box):
     """6 boxes per emitted function, 8 points each, natural and both forms."""
     label, expr, variables, rlo, rhi = _emitted(plant)[index]
     fn = interval_function(expr, variables)
-    value = _hp(plant, index)
+    dec = _decorated(plant, index)
     lo, hi = _box(rlo, rhi, box[0], box[1])
-    both = fn.reference_box(list(lo), list(hi), form="both")
-    natural = fn.reference_box(list(lo), list(hi), form="natural")
-    for point in corners_and_points(lo, hi, box[2]):
-        vals = value(point)
-        check_contains(*both, vals, f"{plant} {label} mpmath both")
-        check_contains(*natural, vals, f"{plant} {label} mpmath natural")
+    samples = dec.sample(corners_and_points(lo, hi, box[2]))
+    check_reference(dec, fn, lo, hi, samples, f"{plant} {label}")
 
 
 @functools.lru_cache(maxsize=None)
-def _hp(plant, index):
+def _decorated(plant, index):
     _, expr, variables, _, _ = _emitted(plant)[index]
-    return high_precision(expr, variables)
+    return Decorated(expr, variables)
 
 
 # ------------------------------------------------------------------------ hard expressions
@@ -144,29 +169,90 @@ HARD = [
     ("cancellation", sympy.pi * x - sympy.Rational(355, 113) * x, (1e6, 0), (1e6 + 1, 1)),
     ("rational tenth", x * sympy.Rational(1, 10) - x / 10, (3, 0), (3, 1)),
     ("tenth times three", sympy.Rational(1, 10) * x, (3, 0), (3, 1)),
+    ("asinh big", sympy.asinh(x) - sympy.asinh(y), (-1e6, 1e300), (1e6, 1.7e308)),
+    ("asinh tiny", sympy.asinh(x * y), (-1e-160, -1e-160), (1e-160, 1e-160)),
+    ("atanh near 1", sympy.atanh(x) + sympy.atanh(y), (0.999999, -1 + 1e-12), (1 - 1e-16, -0.5)),
+    ("atanh mid", sympy.atanh(x / 2 + y / 3), (-1, -1), (1, 1)),
+    ("exp subnormal", sympy.exp(x) * sympy.sin(y) + sympy.exp(-y), (-745, 740), (-708, 745)),
+    ("sinh subnormal", sympy.sinh(x) + sympy.tanh(y) + sympy.atan(x * y), (-1e-310, -1e-310), (1e-310, 1e-310)),
+    ("float power", x ** sympy.Float(2.0) + y ** sympy.Float(0.5) + x ** sympy.Float(-3.0), (0.5, 0), (2, 3)),
+]
+
+# Expressions whose boxes cross the real domain of an intermediate (regions chosen so that
+# hypothesis finds boxes inside, touching and crossing the boundary).
+DOMAIN = [
+    ("sqrt diff", sympy.sqrt(x - y), (-1, -1), (2, 1)),
+    ("sqrt boundary", sympy.sqrt(x - 1) * y, (1, -1), (3, 1)),
+    ("sqrt product", sympy.sqrt(x) * sympy.sqrt(y), (-1, -1), (1, 1)),
+    ("abs of sqrt", sympy.Abs(sympy.sqrt(x)) + y, (-4, 0), (1, 1)),
+    ("log sum", sympy.log(x + 2 * y), (-1, -1), (2, 2)),
+    ("log product", sympy.log(1 + x * y), (-2, -2), (2, 2)),
+    ("asin product", sympy.asin(x * y), (-1.5, -1.5), (1.5, 1.5)),
+    ("acos diff", sympy.acos(x - y / 2), (-1, -1), (1.5, 1)),
+    ("cos of acos", sympy.cos(2 * sympy.acos(x)) + y, (-2, 0), (2, 1)),
+    ("atanh sum", sympy.atanh(x / 2 + y / 3), (-3, -3), (3, 3)),
+    ("atanh of sin", sympy.atanh(sympy.sin(x)) * y, (-2, -1), (2, 1)),
+    ("tan product", sympy.tan(x * y), (-2, -2), (2, 2)),
+    ("cube root crossing", x ** sympy.Rational(1, 3) * y, (-1, -1), (8, 1)),
+    ("negative fractional power", x ** sympy.Rational(-2, 3) + y, (-1, 0), (8, 1)),
+    ("half power", x ** sympy.Rational(3, 2) - y ** sympy.Rational(-1, 2), (-1, -1), (4, 4)),
+    ("general power", x ** y, (-1, -2), (3, 2)),
+    ("general power shifted", (x + 2) ** y, (-3, -1), (1, 1.5)),
+    ("reciprocal", 1 / (x - y), (-1, -1), (1, 1)),
+    ("quotient", y / (x ** 2 - sympy.Rational(1, 4)), (-1, -1), (1, 1)),
+    ("quotient in sum", x - y / (x - 1), (0, -1), (2, 1)),
+    ("inverse square", (x - y) ** -2, (-1, -1), (1, 1)),
+    ("sqrt one minus square", sympy.sqrt(1 - x ** 2) + y, (-1.2, 0), (1.2, 1)),
+    ("sqrt of sin", sympy.sqrt(sympy.sin(x)) * y, (-1, -1), (4, 1)),
+    ("float exponent half", x ** sympy.Float(0.5) + y ** sympy.Float(2.0), (-1, -2), (2, 1)),
+    ("float exponent tenth", x ** sympy.Float(0.1) * y, (-1, -1), (2, 1)),
+    ("constant outside", x + sympy.cos(2 * sympy.acos(2)), (-1, 0), (1, 1)),
+    ("asinh of quotient", sympy.asinh(x / y), (-2, -1), (2, 1)),
 ]
 
 
-@pytest.mark.parametrize("label, expr, region_lo, region_hi", HARD, ids=[h[0] for h in HARD])
+@pytest.mark.parametrize("label, expr, region_lo, region_hi", HARD + DOMAIN, ids=[h[0] for h in HARD + DOMAIN])
 @settings(max_examples=40)
 @given(box=box_strategy)
-def test_hard_expressions_both_backends(label, expr, region_lo, region_hi, box):
-    """40 boxes per hard expression, 8 points each, fast (3 forms, both paths) and mpmath."""
+def test_hard_and_domain_expressions_both_backends(label, expr, region_lo, region_hi, box):
+    """40 boxes per expression, 8 points each: fast (3 forms, both paths), mpmath (2 forms) and
+    vr.enclose, under the decorated rule."""
     variables = (x, y)
     fn = interval_function(expr, variables)
     rlo, rhi = np.array(region_lo, float), np.array(region_hi, float)
     lo, hi = _box(rlo, rhi, box[0], box[1])
-    value = high_precision(expr, variables)
-    results = {
-        "natural": fn.natural_batch(lo, hi), "centred": fn.centred_batch(lo, hi),
-        "both": fn.enclose_batch(lo, hi), "box": fn.enclose_box(list(lo), list(hi)),
-        "box-natural": fn.natural_box(list(lo), list(hi)),
-        "mpmath": fn.reference_box(list(lo), list(hi)),
-    }
-    for point in corners_and_points(lo, hi, box[2]):
-        vals = value(point)
-        for name, (a, b) in results.items():
-            check_contains(a, b, vals, f"{label} {name}")
+    dec = _decorated_hard(label)
+    samples = dec.sample(corners_and_points(lo, hi, box[2]))
+    check_fast(dec, fn, lo, hi, samples, label)
+    check_reference(dec, fn, lo, hi, samples, label)
+    dec.check(lambda: vr.enclose(expr, variables, lo, hi), lo, hi, samples, f"{label} vr.enclose")
+
+
+@functools.lru_cache(maxsize=None)
+def _decorated_hard(label):
+    expr = {h[0]: h[1] for h in HARD + DOMAIN}[label]
+    return Decorated(expr, (x, y))
+
+
+ALWAYS_DEFINED = {"sqrt boundary"}          # boxes touch x = 1: the argument x - 1 is [0, ...], exactly
+NEVER_DEFINED = {"constant outside"}        # acos(2) is not real
+
+
+def test_every_domain_case_meets_both_outcomes():
+    """The domain regions are meant to be crossed: over 200 seeded boxes each, every DOMAIN case
+    gets both enclosures and DomainErrors (but those that never or always leave the domain)."""
+    rng = np.random.default_rng(0)
+    for label, expr, rlo, rhi in DOMAIN:
+        fn = interval_function(expr, (x, y))
+        rlo, rhi = np.array(rlo, float), np.array(rhi, float)
+        boxes = [_box(rlo, rhi, rng.random(2), float(rng.choice(SCALES))) for _ in range(200)]
+        _, _, defined = fn.decorated_batch(np.array([b[0] for b in boxes]), np.array([b[1] for b in boxes]))
+        if label in NEVER_DEFINED:
+            assert not defined.any(), label
+        elif label in ALWAYS_DEFINED:
+            assert defined.all(), label
+        else:
+            assert defined.any() and not defined.all(), (label, defined.mean())
 
 
 def test_mpmath_issue_1181_input_is_enclosed():

@@ -17,7 +17,7 @@ pytestmark = pytest.mark.slow
 @given(box=base.box_strategy)
 def test_fast_sweep(plant, index, box):
     """1000 boxes per emitted function."""
-    base.test_fast_backend_contains_high_precision_values.hypothesis.inner_test(plant, index, box)
+    base.test_fast_backend_plants.hypothesis.inner_test(plant, index, box)
 
 
 @pytest.mark.parametrize("plant, index", base.CASES, ids=base.IDS)
@@ -25,4 +25,4 @@ def test_fast_sweep(plant, index, box):
 @given(box=base.box_strategy)
 def test_reference_sweep(plant, index, box):
     """100 boxes per emitted function."""
-    base.test_reference_backend_contains_high_precision_values.hypothesis.inner_test(plant, index, box)
+    base.test_reference_backend_plants.hypothesis.inner_test(plant, index, box)

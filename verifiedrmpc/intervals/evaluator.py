@@ -105,7 +105,8 @@ def _apply_box(fn, x, y):
 
 
 def _apply_batch(fn, x, y):
-    return fn(*x, *y) if y is not None else fn(*x)
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        return fn(*x, *y) if y is not None else fn(*x)
 
 
 def _apply_ref(fn, x, y):
@@ -470,7 +471,7 @@ class _RefProgram:
             V[r] = c
         return V
 
-    def run(self, V, lo, hi, steps=None, raising=True):
+    def run(self, V, lo, hi, steps=None, raising=True, index=None, count=None):
         """Run the steps; on a domain violation raise DomainError (``raising``) or return False."""
         steps = self.primal if steps is None else steps
         try:
@@ -481,7 +482,7 @@ class _RefProgram:
                 return False
             x = V[b] if exc.operand == 1 else V[a]
             arg = (mpf_down(lower(x)), mpf_up(upper(x)))
-            raise _domain_error(self.tape, out, exc, arg, lo, hi) from None
+            raise _domain_error(self.tape, out, exc, arg, lo, hi, index=index, count=count) from None
         return True
 
 
@@ -509,14 +510,20 @@ class IntervalFunction:
     expr : sympy.Expr, sympy.MatrixBase or sequence of them
     variables : sequence of sympy.Symbol
         The box's coordinates, in order.
+    derivative_mode : {"auto", "forward", "reverse"}
+        How the Jacobian program (for the mean-value form) is built; ``"auto"`` keeps the
+        shorter of the two (:func:`.derivatives.derivative_tape`).
 
     All evaluations raise :class:`verifiedrmpc.errors.DomainError` where an intermediate may
     leave its real domain (module docstring); :meth:`decorated_batch` reports it per box.
     """
 
-    def __init__(self, expr, variables):
+    def __init__(self, expr, variables, derivative_mode="auto"):
+        if derivative_mode not in ("auto", "forward", "reverse"):
+            raise IntervalError(f"unknown derivative mode {derivative_mode!r}: expected auto, forward or reverse")
         self.variables = tuple(variables)
         self.expr = expr
+        self.derivative_request = derivative_mode
         self.tape = compile_tape(expr, self.variables)
         self.shape = self.tape.shape
         self.size = len(self.tape.outputs)
@@ -535,7 +542,7 @@ class IntervalFunction:
         """The Jacobian program, or None (``derivative_error`` says why) when there is none."""
         if self._derivs is None and self._derivative_error is None:
             try:
-                self._derivs = derivative_tape(self.tape)
+                self._derivs = derivative_tape(self.tape, self.derivative_request)
             except IntervalError as exc:          # e.g. sign(): natural form only
                 self._derivative_error = str(exc)
         return self._derivs
@@ -772,11 +779,12 @@ class IntervalFunction:
     def reference_box(self, lo, hi, form="both"):
         """Reference backend on one box; returns float lists (outward-rounded)."""
         check_form(form)
-        lo = [float(v) for v in lo]
-        hi = [float(v) for v in hi]
+        return self._reference_box([float(v) for v in lo], [float(v) for v in hi], form)
+
+    def _reference_box(self, lo, hi, form, index=None, count=None):
         ref = self._reference()
         V = ref.registers(lo, hi)
-        ref.run(V, lo, hi)
+        ref.run(V, lo, hi, index=index, count=count)
         vals = [V[r] for r in ref.outputs]
         if form != "natural":
             cen = self._ref_centred(lo, hi)
@@ -818,14 +826,10 @@ class IntervalFunction:
         lo2, hi2 = np.atleast_2d(lo), np.atleast_2d(hi)
         out_lo = np.empty((lo2.shape[0], self.size))
         out_hi = np.empty_like(out_lo)
-        for k in range(lo2.shape[0]):
-            try:
-                a, b = self.reference_box(lo2[k], hi2[k], form=form)
-            except DomainError as exc:
-                if lo2.shape[0] > 1:
-                    exc.box_index = k
-                    exc.args = (f"{exc.args[0]} [box {k} of {lo2.shape[0]}]",)
-                raise
+        count = lo2.shape[0]
+        for k in range(count):
+            a, b = self._reference_box([float(v) for v in lo2[k]], [float(v) for v in hi2[k]], form,
+                                       index=k, count=count)
             out_lo[k] = a
             out_hi[k] = b
         return self._shape(out_lo, lo.ndim), self._shape(out_hi, lo.ndim)

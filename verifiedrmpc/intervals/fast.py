@@ -5,8 +5,8 @@ What its rigor rests on
 1. IEEE 754 binary64 arithmetic in round-to-nearest for ``+ - * /`` and ``sqrt`` (correctly
    rounded: the computed value is within half an ulp of the true one).  Every such result is
    stepped one ulp outward with :mod:`.rounding`, which bounds the true value; a bound that is
-   exact is kept (a zero sum, the zero product or quotient of same-signed operands, a lower
-   bound 0 of a square).  Integer powers are repeated multiplications, each stepped outward
+   exact is kept (a sum with a zero operand or a zero result, the zero product or quotient of
+   same-signed operands, a lower bound 0 of a square or a square root).  Integer powers are repeated multiplications, each stepped outward
    (never ``pow``).
 2. For the transcendental functions (``exp log sin cos tan sinh cosh tanh asin acos atan asinh
    atanh``) from NumPy (batch) and ``math`` (one box): the assumption that the computed value
@@ -117,11 +117,11 @@ def _wup(y):
 
 
 def b_add(al, ah, bl, bh):
-    return sum_down_array(al + bl), sum_up_array(ah + bh)
+    return sum_down_array(al + bl, al, bl), sum_up_array(ah + bh, ah, bh)
 
 
 def b_sub(al, ah, bl, bh):
-    return sum_down_array(al - bh), sum_up_array(ah - bl)
+    return sum_down_array(al - bh, al, bh), sum_up_array(ah - bl, ah, bl)
 
 
 def _sign_known(al, ah, bl, bh):
@@ -412,15 +412,24 @@ def _whi(y):
 
 
 def s_add(a, b):
-    lo = a[0] + b[0]
-    hi = a[1] + b[1]
-    return (_step(lo, NINF) if lo else 0.0), (_step(hi, INF) if hi else 0.0)
+    # exact (no step) when the result or an operand is 0: rounding.sum_down / sum_up, inline
+    al = a[0]
+    bl = b[0]
+    ah = a[1]
+    bh = b[1]
+    lo = al + bl
+    hi = ah + bh
+    return (_step(lo, NINF) if lo and al and bl else lo), (_step(hi, INF) if hi and ah and bh else hi)
 
 
 def s_sub(a, b):
-    lo = a[0] - b[1]
-    hi = a[1] - b[0]
-    return (_step(lo, NINF) if lo else 0.0), (_step(hi, INF) if hi else 0.0)
+    al = a[0]
+    bh = b[1]
+    ah = a[1]
+    bl = b[0]
+    lo = al - bh
+    hi = ah - bl
+    return (_step(lo, NINF) if lo and al and bh else lo), (_step(hi, INF) if hi and ah and bl else hi)
 
 
 def s_neg(a, b=None):
@@ -812,21 +821,26 @@ def box_op(op, param=None):
 # needs for f(c); the box part is the natural form, shared with the derivative program.
 
 def f_add(a, b):
-    lo = a[0] + b[0]
-    hi = a[1] + b[1]
-    cl = a[2] + b[2]
-    ch = a[3] + b[3]
-    return ((_step(lo, NINF) if lo else 0.0), (_step(hi, INF) if hi else 0.0),
-            (_step(cl, NINF) if cl else 0.0), (_step(ch, INF) if ch else 0.0))
+    # box part as s_add; the centre part is only ever stepped (its exactness decides nothing)
+    al = a[0]
+    bl = b[0]
+    ah = a[1]
+    bh = b[1]
+    lo = al + bl
+    hi = ah + bh
+    return ((_step(lo, NINF) if lo and al and bl else lo), (_step(hi, INF) if hi and ah and bh else hi),
+            _step(a[2] + b[2], NINF), _step(a[3] + b[3], INF))
 
 
 def f_sub(a, b):
-    lo = a[0] - b[1]
-    hi = a[1] - b[0]
-    cl = a[2] - b[3]
-    ch = a[3] - b[2]
-    return ((_step(lo, NINF) if lo else 0.0), (_step(hi, INF) if hi else 0.0),
-            (_step(cl, NINF) if cl else 0.0), (_step(ch, INF) if ch else 0.0))
+    al = a[0]
+    bh = b[1]
+    ah = a[1]
+    bl = b[0]
+    lo = al - bh
+    hi = ah - bl
+    return ((_step(lo, NINF) if lo and al and bh else lo), (_step(hi, INF) if hi and ah and bl else hi),
+            _step(a[2] - b[3], NINF), _step(a[3] - b[2], INF))
 
 
 def f_neg(a, b=None):

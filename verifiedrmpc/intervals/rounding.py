@@ -11,11 +11,11 @@ operations, which run once per instruction of a program, bind it to a local name
 calling :func:`down` / :func:`up` (a Python-level call each); the batch operations use
 :func:`down_array` / :func:`up_array`.
 
-Exact zeros.  A sum or difference of two doubles that rounds to ``0`` is exactly ``0`` (with
-gradual underflow, ``a + b`` rounds to zero only when ``a = -b``), so it needs no step:
-:func:`sum_down` / :func:`sum_up` and their array versions keep such a bound at ``0``.  This
+Exact sums.  A sum or difference of two doubles is exact when an operand is ``0``, and when it
+rounds to ``0`` (with gradual underflow, ``a + b`` rounds to zero only when ``a = -b``); such a
+bound needs no step: :func:`sum_down` / :func:`sum_up` and their array versions keep it.  This
 matters for domain decisions: ``sqrt(x - 1)`` on ``x in [1, 2]`` must see the argument
-``[0, 1]``, not ``[-5e-324, 1]``.
+``[0, 1]``, not ``[-5e-324, 1]``, and ``acos(1 - x**2)`` the argument ``[..., 1]``.
 """
 
 import math
@@ -47,24 +47,24 @@ def up_array(x):
     return _np_step(x, INF)
 
 
-def sum_down(s):
-    """Lower bound of a sum or difference of two doubles computed as ``s`` (``0`` is exact)."""
-    return step(s, -INF) if s else 0.0
+def sum_down(s, a, b):
+    """Lower bound of the sum or difference ``s`` computed from the doubles ``a``, ``b``."""
+    return step(s, -INF) if s and a and b else s
 
 
-def sum_up(s):
-    """Upper bound of a sum or difference of two doubles computed as ``s`` (``0`` is exact)."""
-    return step(s, INF) if s else 0.0
+def sum_up(s, a, b):
+    """Upper bound of the sum or difference ``s`` computed from the doubles ``a``, ``b``."""
+    return step(s, INF) if s and a and b else s
 
 
-def sum_down_array(s):
+def sum_down_array(s, a, b):
     """:func:`sum_down` elementwise."""
-    return np.where(s == 0, 0.0, _np_step(s, -INF))
+    return np.where((s == 0) | (a == 0) | (b == 0), s, _np_step(s, -INF))
 
 
-def sum_up_array(s):
+def sum_up_array(s, a, b):
     """:func:`sum_up` elementwise."""
-    return np.where(s == 0, 0.0, _np_step(s, INF))
+    return np.where((s == 0) | (a == 0) | (b == 0), s, _np_step(s, INF))
 
 
 def fraction_enclosure(value):

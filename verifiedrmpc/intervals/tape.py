@@ -98,12 +98,13 @@ class _Emitter(_Code):
         super().__init__([], {}, len(variables), list(variables))
         self.index = {v: i for i, v in enumerate(variables)}
 
-    def node(self, e):
+    def node(self, e, label=None):
+        """Register of ``e``; its instructions are labelled ``label`` (default ``e``)."""
         key = ("expr", e)
         if key in self.memo:
             return self.memo[key]
         outer = self.label
-        self.label = e
+        self.label = e if label is None else label
         try:
             reg = self._node(e)
         finally:
@@ -156,13 +157,13 @@ class _Emitter(_Code):
         # a + (-1)*y  ->  a - y
         coeff, rest = t.as_coeff_Mul()
         if coeff.is_negative and coeff.is_Rational:
-            pos = -t
-            return self.emit("sub", acc, self.node(pos))
+            pos = -t                           # a new expression: labelled as the term it came from
+            return self.emit("sub", acc, self.node(pos, label=t))
         return self.emit("add", acc, self.node(t))
 
     def _mul_factor(self, acc, fct):
         if fct.is_Pow and fct.exp.is_Rational and fct.exp.is_negative:
-            return self.emit("div", acc, self.node(fct.base ** (-fct.exp)))
+            return self.emit("div", acc, self.node(fct.base ** (-fct.exp), label=fct))
         return self.emit("mul", acc, self.node(fct))
 
     def _pow(self, base, exponent):
