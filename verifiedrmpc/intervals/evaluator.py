@@ -121,10 +121,6 @@ def _make_box(op, param):
     return fast.box_op(op, param)
 
 
-def _make_fused(op, param):
-    return fast.fused_op(op, param)
-
-
 def _make_ref(op, param):
     return ref_op(op, param)
 
@@ -229,8 +225,8 @@ class _MeanValueBox:
                 primal.append((fast.fused_op(op, None if binary else param), out, a, b))
             elif out not in products:
                 deriv.append((fn, out, a, b))
-        self.primal = tuple(primal)
-        self.deriv = tuple(deriv)
+        self.steps = tuple(primal) + tuple(deriv)
+        self.derivative_registers = frozenset(out for _, out, _, _ in deriv)
         # per output with partials: (index, register, rounding cover, unit terms (j, g),
         # scaled terms (j, |k|, g), product terms (j, |k|, a, b), constant terms (j, |c|));
         # outputs without partials keep the natural value
@@ -256,10 +252,11 @@ class _MeanValueBox:
                     kmax = max(kmax, const[-1][1])
             t = len(unit) + len(scaled) + len(prod) + len(const)
             if t:
-                # at most 4 roundings per term (radius, |a| |b|, times rad, times k) and t - 1
-                # additions, all of non-negative numbers: the computed sum is at least the true
-                # one times (1 - u)^(t + 3) (u = 2^-53), less what underflows (each rounding
-                # < 2^-1074, times at most kmax); one more rounding when scaling
+                # per term at most 3 roundings to nearest (the radius, times rad, times k; the
+                # products of product terms are stepped up), then t - 1 additions, all of
+                # non-negative numbers: the computed sum is at least the true one times
+                # (1 - u)^(t + 2) (u = 2^-53), less what underflows (< 2^-1074 per rounding,
+                # times at most kmax after it); ``cover`` also covers its own multiplication
                 cover = (1.0 + (t + 6) * 2.0 ** -52, t * 4 * (kmax + 1.0) * 2.0 ** -1074)
                 plan.append((i, tape.outputs[i], cover, tuple(unit), tuple(scaled), tuple(prod), tuple(const)))
         self.plan = tuple(plan)
@@ -278,18 +275,15 @@ class _MeanValueBox:
                 return self.natural.run(lo, hi)
             R[j] = (l, h, c, c)
         try:
-            for fn, out, a, b in self.primal:
+            for fn, out, a, b in self.steps:          # the primal (fused) steps, then the derivative
                 R[out] = fn(R[a], R[b])
         except OutsideDomain as exc:
+            if out in self.derivative_registers:       # the derivative is not defined on the whole box
+                return [R[r][0] for r in self.outputs], [R[r][1] for r in self.outputs]
             x = R[b] if exc.operand == 1 else R[a]
             raise _domain_error(self.tape, out, exc, (x[0], x[1]), lo, hi) from None
         out_lo = [R[r][0] for r in self.outputs]
         out_hi = [R[r][1] for r in self.outputs]
-        try:
-            for fn, out, a, b in self.deriv:
-                R[out] = fn(R[a], R[b])
-        except OutsideDomain:             # the derivative is not defined on the whole box
-            return out_lo, out_hi
         _step = step
         for i, r, cover, unit, scaled, prod, const in self.plan:
             # S = sum_j |k_j| |g_j(X)| rad_j, rad_j = max(c_j - lo_j, hi_j - c_j), summed in
@@ -307,42 +301,46 @@ class _MeanValueBox:
                 if -x[0] > m:
                     m = -x[0]
                 S += m * d
-            for j, k, g in scaled:
-                x = R[j]
-                c = x[2]
-                d = c - x[0]
-                e = x[1] - c
-                if e > d:
-                    d = e
-                x = R[g]
-                m = x[1]
-                if -x[0] > m:
-                    m = -x[0]
-                S += m * d * k
-            for j, k, a, b in prod:
-                x = R[j]
-                c = x[2]
-                d = c - x[0]
-                e = x[1] - c
-                if e > d:
-                    d = e
-                x = R[a]
-                m = x[1]
-                if -x[0] > m:
-                    m = -x[0]
-                x = R[b]
-                e = x[1]
-                if -x[0] > e:
-                    e = -x[0]
-                S += m * e * d * k
-            for j, m in const:
-                x = R[j]
-                c = x[2]
-                d = c - x[0]
-                e = x[1] - c
-                if e > d:
-                    d = e
-                S += m * d
+            if scaled:
+                for j, k, g in scaled:
+                    x = R[j]
+                    c = x[2]
+                    d = c - x[0]
+                    e = x[1] - c
+                    if e > d:
+                        d = e
+                    x = R[g]
+                    m = x[1]
+                    if -x[0] > m:
+                        m = -x[0]
+                    S += m * d * k
+            if prod:
+                for j, k, a, b in prod:
+                    x = R[j]
+                    c = x[2]
+                    d = c - x[0]
+                    e = x[1] - c
+                    if e > d:
+                        d = e
+                    x = R[a]
+                    m = x[1]
+                    if -x[0] > m:
+                        m = -x[0]
+                    x = R[b]
+                    e = x[1]
+                    if -x[0] > e:
+                        e = -x[0]
+                    # stepped: an underflow of |a| |b| must not be amplified by rad and k unseen
+                    S += _step(_step(m * e, INF) * d, INF) * k
+            if const:
+                for j, m in const:
+                    x = R[j]
+                    c = x[2]
+                    d = c - x[0]
+                    e = x[1] - c
+                    if e > d:
+                        d = e
+                    S += m * d
             x = R[r]
             if S:
                 S = _step(S * cover[0] + cover[1], INF)

@@ -949,16 +949,12 @@ def f_sin(a, b=None):
         w = ch - cl
         if w:
             w = _step(w, INF)
-        if y >= 0.0:
+        if y >= 0.0:                  # (not clipped to [-1, 1]: a centre value needs no more)
             cl = _step(y * _RD - ABS_MARGIN - w, NINF)
             ch = _step(y * _RU + ABS_MARGIN + w, INF)
         else:
             cl = _step(y * _RU - ABS_MARGIN - w, NINF)
             ch = _step(y * _RD + ABS_MARGIN + w, INF)
-        if cl < -1.0:
-            cl = -1.0
-        if ch > 1.0:
-            ch = 1.0
     else:
         cl = -1.0
         ch = 1.0
@@ -994,16 +990,12 @@ def f_cos(a, b=None):
         w = ch - cl
         if w:
             w = _step(w, INF)
-        if y >= 0.0:
+        if y >= 0.0:                  # (not clipped to [-1, 1]: a centre value needs no more)
             cl = _step(y * _RD - ABS_MARGIN - w, NINF)
             ch = _step(y * _RU + ABS_MARGIN + w, INF)
         else:
             cl = _step(y * _RU - ABS_MARGIN - w, NINF)
             ch = _step(y * _RD + ABS_MARGIN + w, INF)
-        if cl < -1.0:
-            cl = -1.0
-        if ch > 1.0:
-            ch = 1.0
     else:
         cl = -1.0
         ch = 1.0

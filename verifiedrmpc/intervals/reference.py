@@ -54,10 +54,6 @@ _SAT_RAW = libmp.from_int(SATURATION)
 _NEG_SAT_RAW = libmp.from_int(-SATURATION)
 
 
-def _whole():
-    return IV.mpf(["-inf", "inf"])
-
-
 def ref_interval(lo, hi):
     """An ``ivmpf`` ``[lo, hi]`` from floats or mpf (exact: 53-bit values)."""
     return IV.mpf([lo, hi])
