@@ -11,10 +11,10 @@ Jacobian for the mean-value form) and evaluates it on boxes:
 * ``enclose_*``: both, intersected (each is sound, so the intersection is).
 
 ``*_batch`` take ``(k, n)`` arrays of lower and upper corners and return ``(k, *shape)``
-arrays; ``*_box`` take one box as sequences of floats and return flat lists, with the least
-per-call overhead (the online controller's and the reach layer's path; they do not validate
-their input, so callers pass ``n`` finite-or-half-infinite coordinates with lower <= upper, as
-the batch methods check).  On one box, ``enclose_box`` evaluates the function on the box and at
+arrays; ``*_box`` take one box as sequences of Python floats (NumPy scalars work, more slowly)
+and return flat lists, with the least per-call overhead (the online controller's and the reach
+layer's path; they check only the dimension, so callers pass ``n`` finite-or-half-infinite
+coordinates with lower <= upper, as the batch methods check).  On one box, ``enclose_box`` evaluates the function on the box and at
 its centre in one pass (fused operations) and the Jacobian by reverse or forward mode,
 whichever program is shorter (:mod:`.derivatives`).
 
@@ -71,8 +71,8 @@ def _binary(op):
     return fast.ARITY.get(op) == 2
 
 
-def _fold(tape, make, const, apply, needed_extra=(), stop=None):
-    """Fold the constant instructions of ``tape.code[:stop]``; return (values, steps).
+def _fold(tape, make, const, apply, needed_extra=()):
+    """Fold the constant instructions of ``tape``; return (values, steps).
 
     ``make(op, param)`` gives an operation, ``const(value)`` a constant's value, ``apply(fn,
     x, y)`` applies an operation to folded values.  An instruction on constants that leaves its
@@ -80,10 +80,9 @@ def _fold(tape, make, const, apply, needed_extra=(), stop=None):
     Steps are ``(fn, out, a, b, binary)``; ``values`` holds the constants the steps and outputs
     read.
     """
-    code = tape.code if stop is None else tape.code[:stop]
     values = {}
     steps = []
-    for op, out, a, b in code:
+    for op, out, a, b in tape.code:
         if op == "const":
             values[out] = const(b)
             continue
@@ -113,16 +112,12 @@ def _apply_ref(fn, x, y):
     return fn(x, y) if y is not None else fn(x)
 
 
-def _make_batch(op, param):
-    return fast.batch_op(op, param)
-
-
-def _make_box(op, param):
-    return fast.box_op(op, param)
-
-
-def _make_ref(op, param):
-    return ref_op(op, param)
+def _split(tape, steps, n_primal):
+    """(primal steps, derivative steps): the steps of the first ``n_primal`` instructions, the rest."""
+    if n_primal is None:
+        return tuple(steps), ()
+    primal_regs = {out for _, out, _, _ in tape.code[:n_primal]}
+    return (tuple(s for s in steps if s[1] in primal_regs), tuple(s for s in steps if s[1] not in primal_regs))
 
 
 def _domain_error(tape, out, exc, argument, lo, hi, index=None, count=None):
@@ -155,7 +150,7 @@ class _BoxProgram:
 
     def __init__(self, tape):
         self.tape = tape
-        values, steps = _fold(tape, _make_box, fast.const_enclosure, _apply_box)
+        values, steps = _fold(tape, fast.box_op, fast.const_enclosure, _apply_box)
         self.template = [None] * tape.n_registers
         for r, v in values.items():
             self.template[r] = v
@@ -213,7 +208,7 @@ class _MeanValueBox:
                 products[out] = (a, b)
         extra = [x for v in partials if isinstance(v, tuple)
                  for x in (products[v[1]] if v[1] in products else (v[1],))]
-        values, steps = _fold(tape, _make_box, fast.const_enclosure, _apply_box, needed_extra=extra)
+        values, steps = _fold(tape, fast.box_op, fast.const_enclosure, _apply_box, needed_extra=extra)
         primal_regs = {out for _, out, _, _ in tape.code[:derivs.n_primal]}
         self.template = [None] * tape.n_registers
         for r, v in values.items():
@@ -361,16 +356,11 @@ class _BatchProgram:
 
     def __init__(self, tape, needed_extra=(), split=None):
         self.tape = tape
-        values, steps = _fold(tape, _make_batch, fast.const_enclosure, _apply_batch, needed_extra)
+        values, steps = _fold(tape, fast.batch_op, fast.const_enclosure, _apply_batch, needed_extra)
         self.values = values
         self.n = tape.n_vars
         self.outputs = tape.outputs
-        if split is None:
-            self.primal, self.deriv = tuple(steps), ()
-        else:
-            primal_regs = {out for _, out, _, _ in tape.code[:split]}
-            self.primal = tuple(s for s in steps if s[1] in primal_regs)
-            self.deriv = tuple(s for s in steps if s[1] not in primal_regs)
+        self.primal, self.deriv = _split(tape, steps, split)
 
     def registers(self, lo, hi):
         L = [None] * self.tape.n_registers
@@ -450,16 +440,11 @@ class _RefProgram:
 
     def __init__(self, tape, needed_extra=(), split=None):
         self.tape = tape
-        values, steps = _fold(tape, _make_ref, ref_const, _apply_ref, needed_extra)
+        values, steps = _fold(tape, ref_op, ref_const, _apply_ref, needed_extra)
         self.values = values
         self.n = tape.n_vars
         self.outputs = tape.outputs
-        if split is None:
-            self.primal, self.deriv = tuple(steps), ()
-        else:
-            primal_regs = {out for _, out, _, _ in tape.code[:split]}
-            self.primal = tuple(s for s in steps if s[1] in primal_regs)
-            self.deriv = tuple(s for s in steps if s[1] not in primal_regs)
+        self.primal, self.deriv = _split(tape, steps, split)
 
     def registers(self, lo, hi):
         V = [None] * self.tape.n_registers
