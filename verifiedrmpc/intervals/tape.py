@@ -157,13 +157,14 @@ class _Emitter(_Code):
         # a + (-1)*y  ->  a - y
         coeff, rest = t.as_coeff_Mul()
         if coeff.is_negative and coeff.is_Rational:
-            pos = -t                           # a new expression: labelled as the term it came from
-            return self.emit("sub", acc, self.node(pos, label=t))
+            pos = -t                           # when a new expression, labelled as the term it came from
+            return self.emit("sub", acc, self.node(pos, label=None if pos in t.args else t))
         return self.emit("add", acc, self.node(t))
 
     def _mul_factor(self, acc, fct):
         if fct.is_Pow and fct.exp.is_Rational and fct.exp.is_negative:
-            return self.emit("div", acc, self.node(fct.base ** (-fct.exp), label=fct))
+            positive = fct.base ** (-fct.exp)
+            return self.emit("div", acc, self.node(positive, label=None if positive == fct.base else fct))
         return self.emit("mul", acc, self.node(fct))
 
     def _pow(self, base, exponent):
