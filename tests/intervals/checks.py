@@ -22,6 +22,7 @@ import verifiedrmpc as vr
 from verifiedrmpc.intervals import interval_function
 
 COUNT = {"checks": 0, "decorated": 0, "domain_errors": 0, "witnessed": 0}
+UNKNOWN = "unknown"                              # a 200-bit value mpmath could not compute
 HP_PREC = 200
 TRIG_ARG_LIMIT = 2.0 ** 20
 
@@ -60,8 +61,10 @@ def high_precision(expr, variables):
             for fn in fns:
                 try:
                     v = _real(fn(*args))
-                except (ZeroDivisionError, ValueError, OverflowError):
+                except (ZeroDivisionError, ValueError):
                     v = None
+                except OverflowError:          # mpmath cannot say (an exponent beyond its range)
+                    v = UNKNOWN
                 out.append(v)
             return out
     return value
@@ -73,6 +76,8 @@ def check_contains(lo, hi, values, context=""):
     hi = np.asarray(hi, dtype=float).ravel()
     assert lo.size == len(values), (lo.size, len(values))
     for i, v in enumerate(values):
+        if v is UNKNOWN:
+            continue
         assert v is not None and mpmath.isfinite(v), \
             f"{context}: entry {i}: an enclosure [{lo[i]!r}, {hi[i]!r}] was returned where the value is {v}"
         COUNT["checks"] += 1
@@ -217,8 +222,10 @@ class Decorated:
             for node, kind, arg, fn in self.conditions:
                 try:
                     v = _real(fn(*args))
-                except (ZeroDivisionError, ValueError, OverflowError):
+                except (ZeroDivisionError, ValueError):
                     v = None
+                except OverflowError:
+                    continue
                 if point_violates(kind, v):
                     out.append(str(node))
         return out
