@@ -167,6 +167,9 @@ def test_decorated_batch_reports_definedness_per_box_without_raising():
         ok_lo, ok_hi = fn.evaluate(lo[defined], hi[defined], form=form)
         np.testing.assert_array_equal(a[defined], ok_lo)
         np.testing.assert_array_equal(b[defined], ok_hi)
+    a, b, d = fn.decorated_batch(lo[:30], hi[:30], backend="mpmath")
+    np.testing.assert_array_equal(d, expected[:30])
+    assert np.all(a[d] <= b[d]) and np.all(np.isneginf(a[~d]))
     for k in range(40):                  # the one-box path agrees box by box
         try:
             fn.natural_box(list(lo[k]), list(hi[k]))

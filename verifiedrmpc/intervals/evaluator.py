@@ -588,20 +588,30 @@ class IntervalFunction:
         a, b = self._forms_flat(np.atleast_2d(lo), np.atleast_2d(hi), "both")
         return self._shape(a, lo.ndim), self._shape(b, lo.ndim)
 
-    def decorated_batch(self, lo, hi, form="both"):
+    def decorated_batch(self, lo, hi, form="both", backend="fast"):
         """Enclosures without raising: ``(lo, hi, defined)``.
 
         ``defined[k]`` is True when every intermediate is defined on box ``k``; there ``lo``,
         ``hi`` enclose the function.  Elsewhere they are ``-inf``, ``inf`` (no claim).
         """
         check_form(form)
+        check_backend(backend)
         lo, hi = _check_box(lo, hi, self.n)
         lo2, hi2 = np.atleast_2d(lo), np.atleast_2d(hi)
         k = lo2.shape[0]
-        L, H = self._batch.registers(lo2, hi2)
-        alive = self._batch.run_masked(L, H, k)
         out_lo = np.full((k, self.size), -np.inf)
         out_hi = np.full((k, self.size), np.inf)
+        if backend == "mpmath":
+            defined = np.zeros(k, dtype=bool)
+            for row in range(k):
+                try:
+                    out_lo[row], out_hi[row] = self.reference_box(lo2[row], hi2[row], form=form)
+                    defined[row] = True
+                except DomainError:
+                    pass
+            return self._shape(out_lo, lo.ndim), self._shape(out_hi, lo.ndim), (defined[0] if lo.ndim == 1 else defined)
+        L, H = self._batch.registers(lo2, hi2)
+        alive = self._batch.run_masked(L, H, k)
         if alive.size:
             if form == "natural":
                 a, b = self._batch.outputs_of(L, H, alive.size)
