@@ -11,9 +11,11 @@ What its rigor rests on
 2. For the transcendental functions (``exp log sin cos tan sinh cosh tanh asin acos atan asinh
    atanh``) from NumPy (batch) and ``math`` (one box): the assumption that the computed value
    ``y`` of ``f(x)`` at a double ``x`` satisfies ``|y - f(x)| <= 2^-50 |f(x)| + 2^-1072``, i.e.
-   4 ulp in the normal range and 4 subnormal ulps below it (glibc promises < 1 ulp for most of
-   these, NumPy's SIMD kernels 4 ulp), for ``|x| <= 2^20`` for the trigonometric ones (wider
-   arguments give ``[-1, 1]``; ``tan`` raises).  Each such value is widened to
+   4 ulp in the normal range and 4 subnormal ulps below it (glibc's tables of measured
+   maximal errors list a few ulp at most for these, NumPy's SIMD kernels promise 4 ulp; a
+   subnormal result cannot be accurate relatively, hence the absolute part), for
+   ``|x| <= 2^20`` for the trigonometric ones (wider arguments give ``[-1, 1]``; ``tan``
+   raises).  Each such value is widened to
    ``y (1 -/+ 2^-48) -/+ 2^-1070`` and then stepped outward: four times the assumed error, both
    the relative part (:data:`REL_MARGIN`) and the absolute one (:data:`ABS_MARGIN`, 16
    subnormal ulps).  At the exact points where the value is known without libm (``f(0) = 0``
