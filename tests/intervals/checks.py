@@ -120,28 +120,33 @@ def _exponent(e):
     return None
 
 
-def _pow_condition(base, exp):
+def _pow_conditions(base, exp, in_product=False):
+    """Conditions of ``base**exp`` (``in_product``: as a factor of a product, i.e. a divisor).
+
+    A negative power is evaluated as a positive power that must not be 0 (its enclosure may
+    reach 0 by underflow although the base's does not), and a fractional one needs a base >= 0
+    (> 0 when it is evaluated directly with its negative exponent).
+    """
     q = _exponent(exp)
     if q is None:
-        return ("pos", base)                    # exp(e log b)
-    if q.denominator == 1:
-        return ("nonzero", base) if q < 0 else None
-    return ("nonneg", base) if q > 0 else ("pos", base)
+        return [("pos", base)]                  # exp(e log b)
+    out = []
+    if q < 0:
+        out.append(("nonzero", base ** -exp))
+    if q.denominator != 1:
+        out.append(("nonneg", base) if q > 0 or in_product else ("pos", base))
+    return out
 
 
 def node_conditions(node):
     """Domain conditions of one SymPy node: a list of (kind, argument)."""
     out = []
     if node.is_Pow:
-        c = _pow_condition(node.base, node.exp)
-        if c:
-            out.append(c)
+        out += _pow_conditions(node.base, node.exp)
     elif node.is_Mul:
         for f in node.args:
-            if f.is_Pow:
-                c = _pow_condition(f.base, f.exp)
-                if c and c[0] != "nonneg":
-                    out.append(c)
+            if f.is_Pow and f.exp.is_negative:
+                out += [c for c in _pow_conditions(f.base, f.exp, in_product=True) if c[0] == "nonzero"]
     elif isinstance(node, sympy.log):
         out.append(("pos", node.args[0]))
     elif isinstance(node, (sympy.asin, sympy.acos)):
