@@ -272,3 +272,46 @@ def test_checker_catches_an_unsound_enclosure():
     f = 0.1 * 3.0                         # 0.30000000000000004 > 3/10
     with pytest.raises(AssertionError, match="not in"):
         check_contains([f], [f], value, "naive float")
+
+
+def _random_expression(rng, depth):
+    """A random composition of the compiled operations over x, y (seeded)."""
+    if depth == 0 or rng.random() < 0.25:
+        return [x, y, sympy.Rational(int(rng.integers(-5, 6)), int(rng.integers(1, 4))), sympy.pi][rng.integers(4)]
+    unary = [sympy.sin, sympy.cos, sympy.exp, sympy.log, sympy.sqrt, sympy.tan, sympy.sinh, sympy.cosh,
+             sympy.tanh, sympy.asin, sympy.acos, sympy.atan, sympy.asinh, sympy.atanh, sympy.Abs,
+             lambda e: e ** 2, lambda e: e ** 3, lambda e: 1 / e, lambda e: e ** sympy.Rational(1, 3),
+             lambda e: e ** sympy.Rational(-3, 2), lambda e: e ** sympy.Float(2.0), lambda e: e ** sympy.Float(0.25)]
+    binary = [lambda a, b: a + b, lambda a, b: a - b, lambda a, b: a * b, lambda a, b: a / b, lambda a, b: a ** b]
+    if rng.random() < 0.55:
+        return unary[rng.integers(len(unary))](_random_expression(rng, depth - 1))
+    return binary[rng.integers(len(binary))](_random_expression(rng, depth - 1), _random_expression(rng, depth - 1))
+
+
+def test_random_compositions_follow_the_decorated_rule():
+    """60 seeded random expressions (depth 3) on 4 boxes each, some crossing domains, some
+    with ends at 0, +-1 or 1e-300: every fast path and the reference backend either enclose the
+    200-bit values at the sampled points or raise a justified DomainError."""
+    rng = np.random.default_rng(2024)
+    ends = [-1e3, -10, -2, -1, -0.5, -1e-300, 0, 1e-300, 0.5, 1, 2, 10, 1e3]
+    done = 0
+    while done < 60:
+        expr = _random_expression(rng, 3)
+        if not expr.free_symbols or expr.has(sympy.I, sympy.zoo, sympy.nan, sympy.oo):
+            continue
+        try:
+            fn = interval_function(expr, (x, y))
+        except vr.IntervalError:               # e.g. a constant SymPy cannot keep real
+            continue
+        done += 1
+        dec = Decorated(expr, (x, y))
+        for _ in range(4):
+            a, b = sorted(rng.choice(ends, 2, replace=False))
+            c, d = sorted(rng.choice(ends, 2, replace=False))
+            if rng.random() < 0.5:
+                m, w = rng.uniform(a, b), 10 ** rng.uniform(-8, 0)
+                a, b = m - w, m + w
+            lo, hi = np.array([a, c], float), np.array([b, d], float)
+            samples = dec.sample(corners_and_points(lo, hi, [[0.3, 0.7], [0.5, 0.5]]))
+            check_fast(dec, fn, lo, hi, samples, str(expr))
+            check_reference(dec, fn, lo, hi, samples, str(expr))
