@@ -268,7 +268,9 @@ class _MeanValueBox:
             c = l + 0.5 * (h - l)          # in [l, h] for finite l <= h
             if c - c:                      # an infinite side (NaN): no centre, natural form only
                 return self.natural.run(lo, hi)
-            R[j] = (l, h, c, c)
+            d = c - l                      # the radius about c (rounded to nearest; see the cover)
+            e = h - c
+            R[j] = (l, h, c, c, d if d > e else e)
         try:
             for fn, out, a, b in self.steps:          # the primal (fused) steps, then the derivative
                 R[out] = fn(R[a], R[b])
@@ -285,12 +287,7 @@ class _MeanValueBox:
             # round-to-nearest and then scaled up by ``cover`` (see __init__)
             S = 0.0
             for j, g in unit:
-                x = R[j]
-                c = x[2]
-                d = c - x[0]
-                e = x[1] - c
-                if e > d:
-                    d = e
+                d = R[j][4]
                 x = R[g]
                 m = x[1]
                 if -x[0] > m:
@@ -298,12 +295,7 @@ class _MeanValueBox:
                 S += m * d
             if scaled:
                 for j, k, g in scaled:
-                    x = R[j]
-                    c = x[2]
-                    d = c - x[0]
-                    e = x[1] - c
-                    if e > d:
-                        d = e
+                    d = R[j][4]
                     x = R[g]
                     m = x[1]
                     if -x[0] > m:
@@ -311,12 +303,7 @@ class _MeanValueBox:
                     S += m * d * k
             if prod:
                 for j, k, a, b in prod:
-                    x = R[j]
-                    c = x[2]
-                    d = c - x[0]
-                    e = x[1] - c
-                    if e > d:
-                        d = e
+                    d = R[j][4]
                     x = R[a]
                     m = x[1]
                     if -x[0] > m:
@@ -329,12 +316,7 @@ class _MeanValueBox:
                     S += _step(_step(m * e, INF) * d, INF) * k
             if const:
                 for j, m in const:
-                    x = R[j]
-                    c = x[2]
-                    d = c - x[0]
-                    e = x[1] - c
-                    if e > d:
-                        d = e
+                    d = R[j][4]
                     S += m * d
             x = R[r]
             if S:
