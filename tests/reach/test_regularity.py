@@ -158,7 +158,9 @@ def test_decoupling_undefined_somewhere_is_never_a_pass():
     lin = vr.linearize(make_plant(["x2", "0"], [["0"], ["1/(x1 + 2)"]], ["x1"], ([-1, -1], [1, 1])))
     assert decoupling_regularity(lin, ([-1.0, -1.0], [1.0, 1.0]))["status"] == "pass"
     result = decoupling_regularity(lin, ([-3.0, -1.0], [1.0, 1.0]), budget=128)
-    assert result["status"] == "inconclusive" and "x1 + 2 != 0 not verified" in result["detail"]
+    # either the continuity guard or the evaluator's domain check names the pole
+    assert result["status"] == "inconclusive" and "x1 + 2" in result["detail"]
+    assert "not verified" in result["detail"] or "leave" in result["detail"]
 
 
 def test_domain_error_of_the_evaluator_is_inconclusive_naming_the_expression(monkeypatch):
