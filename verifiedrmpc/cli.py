@@ -243,6 +243,7 @@ def _cmd_derive(args, out):
     from .reach.regularity import regularity_checks
     from .symbolic import compare_printed, linearize
     plant = load_plant(args.plant)
+    reject_undefined_expressions(plant)
     lin = linearize(plant)
     comparison = compare_printed(plant, lin)
     checks = regularity_checks(plant, lin)
@@ -250,6 +251,22 @@ def _cmd_derive(args, out):
     if args.json:
         _write_json(args.json, derivation_json(plant, lin, comparison, checks))
     return EXIT_OK
+
+
+def reject_undefined_expressions(plant):
+    """A plant whose f, G or h leaves its real domain somewhere on X ⊕ E is bad input: a
+    :class:`PlantError` naming the file, the key and a witness point."""
+    from .errors import PlantError
+    from .reach.regularity import plant_domain_check, region_box
+    try:
+        box = region_box(plant)
+    except VerifiedRMPCError:
+        return
+    res = plant_domain_check(plant, box)
+    if res["status"] == "fail":
+        w = res["witness"]
+        raise PlantError(plant.source, w["key"], f"{w['expression']} leaves its real domain on X + E, e.g. at x = "
+                                                 f"{[float(f'{v:.6g}') for v in w['point']]}")
 
 
 def _progress_printer():
@@ -298,6 +315,7 @@ def _cmd_simulate(args, out):
     if args.noise not in STRATEGIES:
         raise UsageError(f"--noise: expected one of {', '.join(STRATEGIES)}, found {args.noise!r}")
     plant = load_plant(args.plant)
+    reject_undefined_expressions(plant)
     d = design(plant, progress=_progress_printer())
     if not d.ok:
         print("\n".join(_refusal_lines(d)), file=out)
@@ -335,6 +353,7 @@ def _claims_table(claims):
 def _cmd_certify(args, out):
     from .plant import load_plant
     plant = load_plant(args.plant)
+    reject_undefined_expressions(plant)
     json_path = args.json or os.path.join("reports", f"{plant.name}.json")
     html_path = args.html or os.path.join("reports", f"{plant.name}.html")
     if os.path.abspath(json_path) == os.path.abspath(html_path):

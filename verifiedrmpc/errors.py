@@ -73,7 +73,9 @@ class DomainError(IntervalError):
     a negative argument; a certificate may rest only on enclosures that are defined on the whole
     box, so the evaluators raise this instead.  ``expression`` is the offending sub-expression
     (text), ``box`` the ``(lower, upper)`` corners where it happened (lists of floats, or
-    ``None`` when not known).
+    ``None`` when not known).  The evaluators also set ``operation`` (the partial operation,
+    e.g. ``"sqrt"``), ``argument`` (the enclosure of its argument) and ``box_index`` (the first
+    offending box of a batch) where they know them.
     """
 
     def __init__(self, message, expression=None, box=None):

@@ -363,3 +363,30 @@ def test_malformed_boxes_are_refused():
         jacobian_regularity(lin, ([1.0, 0.0], [0.0, 1.0]))
     with pytest.raises(SetError, match="finite"):
         inverse_branch_check(lin, ([0.0, -np.inf], [1.0, 1.0]))
+
+
+def test_plant_expression_outside_its_domain_is_rejected_with_a_witness(tmp_path, capsys):
+    """sqrt(x1 + 1/2) is not real for x1 < -1/2, which X + E contains: derive refuses the file,
+    naming the key and a point whose 200-bit value is not real."""
+    import mpmath
+
+    from verifiedrmpc.cli import main
+    from verifiedrmpc.reach.regularity import plant_domain_check
+    from verifiedrmpc.symbolic.numeric import point_value
+    from tests.conftest import VALID_PLANT
+    text = VALID_PLANT.replace('f = ["sin(x2)", "-a*x1**2"]', 'f = ["sin(x2)", "-sqrt(x1 + 1/2)"]')
+    assert "-sqrt(x1 + 1/2)" in text
+    path = tmp_path / "sqrt.toml"
+    path.write_text(text)
+    plant = vr.load_plant(str(path))
+    res = plant_domain_check(plant, region_box(plant))
+    assert res["status"] == "fail" and res["witness"]["key"] == "dynamics.f[2]"
+    value = point_value(plant.f[1], dict(zip(plant.states, res["witness"]["point"])), prec=200)
+    assert isinstance(value, mpmath.mpc) and value.imag != 0
+    assert main(["derive", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "sqrt.toml: dynamics.f[2]:" in err[0] and "leaves its real domain" in err[0]
+    # defined on the whole box: pass
+    ok = tmp_path / "ok.toml"
+    ok.write_text(text.replace("-sqrt(x1 + 1/2)", "-sqrt(x1 + 3)"))
+    assert plant_domain_check(vr.load_plant(str(ok)), region_box(vr.load_plant(str(ok))))["status"] == "pass"

@@ -40,6 +40,7 @@ S. M. Rump, "Verification methods: rigorous results using floating-point arithme
 Acta Numerica 19 (2010), sections 10 and 13.
 """
 
+import itertools
 import math
 from fractions import Fraction
 
@@ -55,6 +56,7 @@ from ..sets import rigor
 from ..symbolic.linearization import simplify_bounded
 
 __all__ = ["decoupling_regularity", "jacobian_regularity", "inverse_branch_check", "equilibrium_check",
+           "plant_domain_check",
            "interval_matrix_regular", "continuity_guards", "region_box", "regularity_checks",
            "DEFAULT_BUDGET", "STATUSES"]
 
@@ -102,7 +104,7 @@ def _point(states, p):
     return {s.name: float(v) for s, v in zip(states, p)}
 
 
-def violation_text(states, p):
+def _where(states, p):
     return "(" + ", ".join(f"{s.name} = {float(v)!r}" for s, v in zip(states, p)) + ")"
 
 
@@ -477,7 +479,7 @@ def _singularity_witness(enc, states, matrix, decided, undecided, name):
     zero = _exact_singular_point(matrix, states, exact)
     if zero is not None:
         return {"kind": "zero", "points": [_point(states, zero)],
-                "detail": f"{quantity} = 0 exactly at {violation_text(states, zero)} (SymPy, exact rational coordinates)"}
+                "detail": f"{quantity} = 0 exactly at {_where(states, zero)} (SymPy, exact rational coordinates)"}
     signed = []                                         # (point, sign)
     if mids:
         P = np.array(mids)
@@ -508,8 +510,8 @@ def _singularity_witness(enc, states, matrix, decided, undecided, name):
             continue
         witness = {"kind": "sign_change", "points": [_point(states, p), _point(states, q)],
                    "signs": [sp, sq],
-                   "detail": f"{quantity} is {'positive' if sp > 0 else 'negative'} at {violation_text(states, p)} and "
-                             f"{'positive' if sq > 0 else 'negative'} at {violation_text(states, q)} (rigorous enclosures) "
+                   "detail": f"{quantity} is {'positive' if sp > 0 else 'negative'} at {_where(states, p)} and "
+                             f"{'positive' if sq > 0 else 'negative'} at {_where(states, q)} (rigorous enclosures) "
                              "and continuous on the box spanned by the two points, so it vanishes between them"}
         if m == 1:
             witness["values"] = [[float(plo[0][0]), float(phi[0][0])], [float(plo[1][0]), float(phi[1][0])]]
@@ -694,7 +696,7 @@ def inverse_branch_check(lin, box, backend="fast", budget=DEFAULT_BUDGET):
         return _result("inconclusive", f"the branch conditions of T^-1 cannot be enclosed: {exc}")
     if witness is not None:
         return _result("fail", f"T^-1 is not the right branch on the box: {witness['condition']} is violated at "
-                               f"{violation_text(lin.states, list(witness['points'][0].values()))}, where T^-1(T(x)) - x "
+                               f"{_where(lin.states, list(witness['points'][0].values()))}, where T^-1(T(x)) - x "
                                "has an enclosure excluding 0", witness)
     i = open_conds[0]
     return _result("inconclusive", f"{conds[i]} is not proven on the box: {_text(conds[i].expression, 40)} in "
@@ -926,3 +928,70 @@ def regularity_checks(plant, lin, sets=("X", "E"), backend="fast", budget=DEFAUL
         out["T_inv_branch"] = inverse_branch_check(lin, box, backend=backend, budget=budget)
     out["equilibrium"] = equilibrium_check(plant, lin)
     return out
+
+
+def plant_domain_check(plant, box, budget=DEFAULT_BUDGET):
+    """Every expression of the plant file (``f``, ``G``, ``h``) is defined on the box.
+
+    Each entry is evaluated with the decorated batch evaluator (every partial operation's
+    argument proved inside its domain, outward rounding); where that fails the box is bisected
+    towards the undefined part, and the centre of the smallest undefined piece is evaluated at
+    200 bits.  Returns ``{status, detail, witness}``: *pass* when every entry is defined on the
+    whole box; *fail* with ``{"key": "dynamics.f[2]", "expression", "point"}`` when an entry is
+    verifiably undefined (non-real or infinite at 200 bits) at a point of the box; else
+    *inconclusive* naming the entry.  Keys count from 1.
+    """
+    import mpmath
+
+    from ..intervals import interval_function
+    from ..symbolic.numeric import point_value
+    lower, upper = _as_box(box, plant.n)
+    entries = [(f"dynamics.f[{i + 1}]", e) for i, e in enumerate(plant.f)]
+    entries += [(f"dynamics.G[{i + 1},{j + 1}]", plant.G[i, j]) for i in range(plant.G.rows) for j in range(plant.G.cols)]
+    entries += [(f"dynamics.output[{i + 1}]", e) for i, e in enumerate(plant.h)]
+    states = list(plant.states)
+    undecided = []
+
+    def undefined_at(expr, point):
+        try:
+            value = point_value(expr, dict(zip(states, point)), prec=200)
+        except (ZeroDivisionError, ValueError, TypeError):
+            return True
+        return (isinstance(value, mpmath.mpc) and value.imag != 0) or not mpmath.isfinite(value)
+
+    for key, expr in entries:
+        if not expr.free_symbols:
+            continue
+        fn = interval_function(expr, states)
+        queue = [(np.asarray(lower, dtype=float), np.asarray(upper, dtype=float))]
+        pieces = 0
+        open_piece = False
+        while queue and pieces < budget:
+            lo, hi = queue.pop()
+            pieces += 1
+            _, _, defined = fn.decorated_batch(lo, hi, form="natural")
+            if bool(np.all(defined)):
+                continue
+            open_piece = True
+            # look for a witness at the corners and the centre of the undefined piece
+            candidates = [list(c) for c in itertools.product(*zip(lo, hi))][:_MAX_CORNERS] + [list(0.5 * (lo + hi))]
+            for point in candidates:
+                if undefined_at(expr, point):
+                    return _result("fail", f"{key} = {_text(expr)} leaves its real domain at a point of the box: "
+                                           f"{_where(states, point)}",
+                                   {"key": key, "expression": str(expr), "point": [float(v) for v in point]})
+            j = int(np.argmax(hi - lo))
+            if not hi[j] > lo[j]:
+                continue
+            cut = lo[j] + 0.5 * (hi[j] - lo[j])
+            left_hi, right_lo = hi.copy(), lo.copy()
+            left_hi[j], right_lo[j] = cut, cut
+            queue += [(lo, left_hi), (right_lo, hi)]
+        if open_piece and (queue or pieces >= budget):
+            undecided.append(key)
+        elif open_piece and not queue:
+            # every undefined piece was refined away: the pieces left are all defined
+            pass
+    if undecided:
+        return _result("inconclusive", f"not proved defined on the whole box: {', '.join(undecided)}")
+    return _result("pass", "every expression of f, G and h is defined on the box")
