@@ -1,9 +1,12 @@
-"""Benchmark runner (DESIGN §5): ``python benchmarks/run.py [--quick] [--json FILE]``.
+"""Benchmark runner: ``python benchmarks/run.py [--quick] [--json FILE] [--only KEY ...]``.
 
 Prints a table and writes JSON with one object per metric,
 ``{"value", "unit", "baseline", "ratio", "notes"}``.  Ratios compare against baselines
-measured in the same run; absolute times depend on the machine.  Metrics whose layer does not
-exist yet are written with ``value: null`` and a note saying so.
+measured in the same run; absolute times depend on the machine (the README quotes them with the
+machine they came from).  The metrics are listed in ``docs/testing.md``; the interval and
+max-RPI benchmarks live here, the others in ``loop_bench.py`` (reach, online step, design,
+envelope, certify), ``qp_bench.py`` (the QP alone) and ``campaign_bench.py`` (campaign
+throughput).
 """
 
 import argparse
@@ -17,24 +20,18 @@ import time
 import numpy as np
 
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 
 import verifiedrmpc as vr  # noqa: E402
 from verifiedrmpc.intervals import interval_function  # noqa: E402
 
 ALL_KEYS = [
-    "online_step_ms", "online_step_p99_ms", "qp_solve_ms", "reach_sets_ms",
-    "baseline_cvxpy_rebuild_ms", "speedup_vs_cvxpy_rebuild", "interval_speedup_fast_vs_mpmath",
-    "interval_call_us", "interval_call_both_us", "max_rpi_s", "offline_design_s", "certify_default_s",
-    "reach_overestimation", "e_tilde_overestimation", "w_sound_overestimation",
+    "online_step_ms", "online_step_p99_ms", "online_step_ms_N20", "qp_solve_ms", "qp_solve_ms_N20",
+    "reach_sets_ms", "reach_step_us", "baseline_cvxpy_rebuild_ms", "speedup_vs_cvxpy_rebuild",
+    "interval_speedup_fast_vs_mpmath", "interval_call_us", "interval_call_both_us", "max_rpi_s",
+    "offline_design_s", "campaign_steps_per_s", "certify_default_s", "reach_overestimation",
+    "e_tilde_overestimation", "w_sound_overestimation", "w_sound_manipulator", "certified_E_max_deg",
 ]
-PENDING = {
-    "online_step_ms": "rmpc layer (online step)", "online_step_p99_ms": "rmpc layer (online step)",
-    "qp_solve_ms": "rmpc layer (QP)", "reach_sets_ms": "reach layer",
-    "baseline_cvxpy_rebuild_ms": "rmpc layer (QP)", "speedup_vs_cvxpy_rebuild": "rmpc layer (QP)",
-    "offline_design_s": "rmpc layer (offline design)", "certify_default_s": "proofs_checks (certify)",
-    "reach_overestimation": "reach layer", "e_tilde_overestimation": "reach layer",
-    "w_sound_overestimation": "reach layer (W audit)",
-}
 
 
 def metric(value, unit, baseline=None, ratio=None, notes=""):
@@ -160,15 +157,50 @@ def bench_max_rpi(quick):
     return metric(total, "s", baseline=construction, ratio=total / construction, notes=notes)
 
 
-def run(quick=False):
+def _groups():
+    """(keys, function of quick returning {key: metric}) for every benchmark, in run order."""
+    import campaign_bench
+    import loop_bench
+    import qp_bench
+
+    def one(key, fn):
+        return (key,), lambda quick: {key: fn(quick)}
+
+    def qp(quick):                  # the QP alone; its CVXPY baseline is qp_solve_ms's baseline
+        out = qp_bench.bench_qp(quick)
+        return {"qp_solve_ms": out["qp_solve_ms"], "qp_solve_ms_N20": out["qp_solve_ms_N20"]}
+
+    def online(quick):              # qp_solve_ms comes from the QP benchmark
+        out = loop_bench.bench_online(quick)
+        out.pop("qp_solve_ms", None)
+        return out
+
+    return [
+        one("max_rpi_s", bench_max_rpi),
+        one("interval_speedup_fast_vs_mpmath", bench_interval_speedup),
+        one("interval_call_us", bench_interval_call),
+        one("interval_call_both_us", bench_interval_call_both),
+        (("online_step_ms", "online_step_p99_ms", "online_step_ms_N20", "reach_sets_ms",
+          "baseline_cvxpy_rebuild_ms", "speedup_vs_cvxpy_rebuild"), online),
+        (("qp_solve_ms", "qp_solve_ms_N20"), qp),
+        (("reach_step_us", "reach_overestimation", "e_tilde_overestimation", "w_sound_overestimation",
+          "w_sound_manipulator"), loop_bench.bench_reach),
+        (("offline_design_s",), loop_bench.bench_design),
+        one("campaign_steps_per_s", campaign_bench.bench_campaign),
+        (("certified_E_max_deg",), loop_bench.bench_envelope),
+        (("certify_default_s",), loop_bench.bench_certify),
+    ]
+
+
+def run(quick=False, only=None):
+    """Every benchmark (or those whose keys meet ``only``), as ``{key: metric}``."""
     results = {}
-    results["max_rpi_s"] = bench_max_rpi(quick)
-    results["interval_speedup_fast_vs_mpmath"] = bench_interval_speedup(quick)
-    results["interval_call_us"] = bench_interval_call(quick)
-    results["interval_call_both_us"] = bench_interval_call_both(quick)
-    for key in ALL_KEYS:
-        if key not in results:
-            results[key] = metric(None, "", notes=f"not measured yet: needs the {PENDING.get(key, 'later layers')}")
+    for keys, fn in _groups():
+        if only and not set(keys) & set(only):
+            continue
+        t0 = time.perf_counter()
+        results.update(fn(quick))
+        print(f"[{time.perf_counter() - t0:7.1f} s] {', '.join(keys)}", file=sys.stderr, flush=True)
     results["_machine"] = {"python": platform.python_version(), "machine": platform.machine(),
                            "processor": platform.processor() or platform.machine(), "cpus": os.cpu_count(),
                            "quick": quick}
@@ -178,7 +210,13 @@ def run(quick=False):
 def table(results):
     lines = [f"{'metric':36s} {'value':>12s} {'unit':5s} {'ratio':>10s}  notes"]
     for key in ALL_KEYS:
+        if key not in results:
+            continue
         r = results[key]
+        if isinstance(r["value"], list):
+            value = "[" + ", ".join(f"{v:.3g}" for v in r["value"]) + "]"
+            lines.append(f"{key:36s} {value:>12s} {r['unit']}  {r['notes']}")
+            continue
         value = "-" if r["value"] is None else f"{r['value']:.4g}"
         ratio = "-" if r["ratio"] is None else f"{r['ratio']:.4g}"
         lines.append(f"{key:36s} {value:>12s} {r['unit']:5s} {ratio:>10s}  {r['notes']}")
@@ -189,8 +227,10 @@ def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="fewer boxes and calls (a smoke run)")
     parser.add_argument("--json", metavar="FILE", help="write the results as JSON")
+    parser.add_argument("--only", nargs="+", metavar="KEY", choices=ALL_KEYS,
+                        help="run only the benchmarks that measure these keys")
     args = parser.parse_args(argv)
-    results = run(quick=args.quick)
+    results = run(quick=args.quick, only=args.only)
     print(table(results))
     if args.json:
         with open(args.json, "w", encoding="utf-8") as fh:

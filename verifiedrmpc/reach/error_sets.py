@@ -29,6 +29,8 @@ from .tolerances import R_BAR_REL
 __all__ = ["error_set", "error_set_lists", "r_bar_bound", "error_sets_batch", "support_bounds_batch", "zonotope_of"]
 
 _mul, _add = imul, iadd
+#: Up to this many boxes the batch functions loop over one-box evaluations.
+_ONE_BOX_LIMIT = 64
 
 
 def _linear_term(Mlo, Mhi, Elo, Ehi, n, offset=None):
@@ -154,9 +156,12 @@ def error_sets_batch(model, lo, hi, r_bar=None):
     k, n = lo.shape
     Elo, Ehi = np.asarray(model.E_lo, dtype=float), np.asarray(model.E_hi, dtype=float)
     SElo, SEhi = down_array(lo + Elo), up_array(hi + Ehi)
-    mslo, mshi = model.M.batch(lo, hi)
-    mselo, msehi = model.M.batch(SElo, SEhi)
-    hlo, hhi = model.hessians.batch(SElo, SEhi)
+    # a few boxes: one-box calls (NumPy's per-operation cost dominates small batches)
+    evaluate = "boxes" if k <= _ONE_BOX_LIMIT else "batch"
+    mslo, mshi = getattr(model.M, evaluate)(lo, hi)
+    mselo, msehi = getattr(model.M, evaluate)(SElo, SEhi)
+    # the Hessian term is O(|E|^2): its natural enclosure is tight enough and much cheaper
+    hlo, hhi = getattr(model.hessians, evaluate)(SElo, SEhi, form="natural")
     mslo, mshi = mslo.reshape(k, n, n), mshi.reshape(k, n, n)
     mselo, msehi = mselo.reshape(k, n, n), msehi.reshape(k, n, n)
     Mc = mslo + 0.5 * (mshi - mslo)

@@ -116,11 +116,12 @@ def siso_inner_batch(model, lo, hi):
     ``ok[j]`` is False where R's sign is not verified on ``S_j`` or the box is empty."""
     lo = np.atleast_2d(np.asarray(lo, dtype=float))
     hi = np.atleast_2d(np.asarray(hi, dtype=float))
-    rlo, rhi = model.R.batch(lo, hi)
+    evaluate = "boxes" if lo.shape[0] <= 64 else "batch"      # one-box calls beat NumPy on few boxes
+    rlo, rhi = getattr(model.R, evaluate)(lo, hi)
     rlo, rhi = rlo[:, 0], rhi[:, 0]
     at_min, at_max = model.siso_input_bounds()
-    alo, ahi = at_min.batch(lo, hi)
-    blo, bhi = at_max.batch(lo, hi)
+    alo, ahi = getattr(at_min, evaluate)(lo, hi)
+    blo, bhi = getattr(at_max, evaluate)(lo, hi)
     pos = rlo > 0
     neg = rhi < 0
     vlo = np.where(pos, ahi[:, 0], bhi[:, 0])

@@ -20,6 +20,7 @@ import math
 from fractions import Fraction
 from functools import cached_property
 
+import numpy as np
 import sympy
 
 from ..errors import DimensionError, IntervalError, ReachError
@@ -52,12 +53,18 @@ class Evaluator:
             self.both = lambda lo, hi: self.fn.reference_box(list(lo), list(hi), form="both")
             self.natural = lambda lo, hi: self.fn.reference_box(list(lo), list(hi), form="natural")
 
-    def batch(self, lo, hi):
-        """Natural ∩ mean-value on a batch of boxes; arrays ``(k, size)``."""
+    def boxes(self, lo, hi, form="both"):
+        """The same as :meth:`batch` by one-box calls: faster than NumPy for a few boxes."""
+        f = self.both if form == "both" else self.natural
+        out = [f(l, h) for l, h in zip(lo.tolist(), hi.tolist())]
+        return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+
+    def batch(self, lo, hi, form="both"):
+        """Natural ∩ mean-value (or ``form="natural"``) on a batch of boxes; arrays ``(k, size)``."""
         if self.backend == "fast":
-            a, b = self.fn.enclose_batch(lo, hi)
+            a, b = self.fn.enclose_batch(lo, hi) if form == "both" else self.fn.natural_batch(lo, hi)
         else:
-            a, b = self.fn.reference_batch(lo, hi, form="both")
+            a, b = self.fn.reference_batch(lo, hi, form=form)
         k = lo.shape[0]
         return a.reshape(k, -1), b.reshape(k, -1)
 
@@ -88,7 +95,7 @@ def set_box(spec, what):
         pairs = [constant_enclosure(v) for v in spec.lower], [constant_enclosure(v) for v in spec.upper]
         return [p[0] for p in pairs[0]], [p[1] for p in pairs[1]]
     from ..sets import HPolytope
-    import numpy as np
+
     A = np.array([[float(a) for a in row] for row in spec.A])
     b_lo_hi = [constant_enclosure(v) for v in spec.b]
     P = HPolytope(A, [hi for _, hi in b_lo_hi])

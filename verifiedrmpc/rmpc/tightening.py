@@ -164,21 +164,24 @@ def state_tightening(WZ, EZ):
     the Ẽ_t supports at ``−F_r``.
     """
     N = len(WZ) - 1
-    out = np.empty((N + 1, EZ[0].size))
+    terms = np.zeros((N + 1, N + 1, EZ[0].size))
     for j in range(N + 1):
-        terms = np.array([WZ[j - i][i] for i in range(j)] + [EZ[j]])
-        out[j] = rigor.sum_enclosure(terms, axis=0)[1]
-    return out
+        for i in range(j):
+            terms[j, i] = WZ[j - i][i]
+        terms[j, N] = EZ[j]
+    return rigor.sum_enclosure(terms, axis=1)[1]          # zeros add nothing to the bound
 
 
 def input_tightening(WV):
     """``t[j, r] = Σ_{i<j} WV[j−i][i, r]`` for j = 0 … N−1 (upper bounds)."""
     N = len(WV) - 1
     rV = WV[1].shape[1]
-    out = np.zeros((N, rV))
+    terms = np.zeros((N, max(N - 1, 1), rV))
     for j in range(1, N):
-        terms = np.array([WV[j - i][i] for i in range(j)])
-        out[j] = rigor.sum_enclosure(terms, axis=0)[1]
+        for i in range(j):
+            terms[j, i] = WV[j - i][i]
+    out = rigor.sum_enclosure(terms, axis=1)[1]
+    out[0] = 0.0                                           # no term at j = 0
     return out
 
 
