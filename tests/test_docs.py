@@ -202,3 +202,33 @@ def test_angle_dependent_torque_gain_passes_v_inner_sound():
     assert result["status"] == "pass"
     flat = " ".join(EXAMPLE.split())
     assert 'G = [["0"], ["1 + 0.3*cos(theta)"]]' in flat and "pulls `V_inner_global` in by 2⁻²⁰" in flat
+
+
+def test_cli_page_lists_the_embedded_plants_as_the_command_prints_them(capsys):
+    page = (DOCS / "cli.md").read_text(encoding="utf-8")
+    block = re.search(r"\$ verifiedrmpc plants\n(.*?)```", page, re.S)
+    assert block, "docs/cli.md has no `$ verifiedrmpc plants` block"
+    assert main(["plants"]) == 0
+    assert block.group(1) == capsys.readouterr().out
+
+
+def test_method_page_quotes_the_default_manipulator_as_designed():
+    """Section 17 quotes the default plant's E, W_sound, Z and X0; they must be the design's."""
+    page = (DOCS / "method.md").read_text(encoding="utf-8")
+    from tests.conftest import design_of
+    d = design_of("manipulator")
+    quoted = {"Z": r"computed Z is\s+`±\(([^)]*)\)`", "X0": r"its X0 `±\(([^)]*)\)`"}
+    for key, pattern in quoted.items():
+        found = re.search(pattern, page)
+        assert found, f"method.md no longer quotes {key}"
+        values = [float(v) for v in found.group(1).split(",")]
+        assert values == pytest.approx([float(u) for u in d.sets[key].upper], abs=6e-4), key
+    w4 = float(re.search(r"`W_sound` reaches ([0-9.]+) in\s+`z₄`", page).group(1))
+    assert w4 == pytest.approx(float(d.sets["W_sound"].upper[3]), abs=6e-5)
+
+
+def test_plant_file_page_quotes_the_embedded_mimo_plant_as_it_is():
+    page = (DOCS / "plant-file.md").read_text(encoding="utf-8")
+    body = (ROOT / "verifiedrmpc" / "plant" / "embedded" / "coupled-oscillators.toml").read_text(encoding="utf-8")
+    body = body[body.index('name = "coupled-oscillators"'):]
+    assert "```toml\n" + body.rstrip() + "\n```" in page

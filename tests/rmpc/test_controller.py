@@ -1,4 +1,5 @@
-"""The online step of Algorithm 1 in closed loop on the true plant (embedded manipulator).
+"""The online step of Algorithm 1 in closed loop on the true plant (embedded manipulator; the
+MIMO coupled-oscillators too).
 
 Lemma 3, nesting of the support values, recursive feasibility and the constraints are checked
 on 200 closed-loop trajectories over every noise strategy; the fallback is exercised by an
@@ -31,22 +32,24 @@ def test_design_is_certifiable(manipulator):
     assert all(r["slack"] > 0 for r in d.margins)
 
 
-def test_200_closed_loop_trajectories(manipulator):
-    """Lemma 3, nesting, recursive feasibility, constraints: 200 runs x 10 steps, all strategies."""
-    d = manipulator
+def _closed_loop_checks(d, runs, steps, seed0=1000):
+    """Lemma 3, nesting, recursive feasibility and constraints on ``runs`` closed loops of
+    ``steps`` steps from corners, faces and the interior of X0, over every noise strategy;
+    returns the number of inclusions checked."""
     ctrl = Controller(d)
-    totals = {"lemma3": 0, "nesting": 0, "feasibility": 0, "constraints": 0, "fallbacks": 0, "checked": 0}
-    for run in range(200):
+    checked = 0
+    n = d.lin.n
+    for run in range(runs):
         noise = STRATEGIES[run % len(STRATEGIES)]
-        rng = np.random.default_rng(1000 + run)
+        rng = np.random.default_rng(seed0 + run)
         X0 = d.sets["X0"]
         lo, hi = np.asarray(X0.lower), np.asarray(X0.upper)
         kind = run % 3
-        x0 = np.where(rng.random(4) < 0.5, lo, hi) if kind == 0 else lo + (hi - lo) * rng.random(4)
+        x0 = np.where(rng.random(n) < 0.5, lo, hi) if kind == 0 else lo + (hi - lo) * rng.random(n)
         if kind == 1:
-            i = rng.integers(4)
+            i = rng.integers(n)
             x0[i] = lo[i] if rng.random() < 0.5 else hi[i]
-        rec = run_closed_loop(d, ctrl, 10, noise, seed=run, x0=x0)
+        rec = run_closed_loop(d, ctrl, steps, noise, seed=run, x0=x0)
         l3 = analysis.lemma3(rec, d)
         ne = analysis.nesting(rec, d)
         rf = analysis.recursive_feasibility(rec, d)
@@ -55,9 +58,22 @@ def test_200_closed_loop_trajectories(manipulator):
         assert ne["violations"] == 0, (run, noise, ne["first"])
         assert rf["violations"] == 0, (run, noise, rf["first"], rec["events"])
         assert co["violations"] == 0, (run, noise, co["first"])
-        totals["checked"] += l3["checked"] + ne["checked"]
-        totals["fallbacks"] += rf["fallbacks"]
-    assert totals["checked"] > 20000
+        checked += l3["checked"] + ne["checked"]
+    return checked
+
+
+def test_200_closed_loop_trajectories(manipulator):
+    """Lemma 3, nesting, recursive feasibility, constraints: 200 runs x 10 steps, all strategies."""
+    assert _closed_loop_checks(manipulator, 200, 10) > 20000
+
+
+def test_mimo_closed_loop_trajectories():
+    """The same checks on the MIMO plant (two inputs, non-diagonal state-dependent R, the MIMO
+    inner input boxes): 30 runs x 10 steps, all strategies."""
+    d = design_of("coupled-oscillators")
+    assert d.ok, d.reasons
+    assert d.lin.m == 2
+    assert _closed_loop_checks(d, 30, 10, seed0=2000) > 2000
 
 
 def test_converges_to_the_terminal_set(manipulator):

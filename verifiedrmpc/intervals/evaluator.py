@@ -667,8 +667,9 @@ class IntervalFunction:
                         t = up_array(fraction_magnitude_up(v) * rad[:, j])
                     t = np.where(rad[:, j] == 0, 0.0, t)
                     S[:, i] = up_array(S[:, i] + t)
-        sl = np.where(S > 0, down_array(fl - S), fl)
-        sh = np.where(S > 0, up_array(fh + S), fh)
+        with np.errstate(over="ignore"):        # an overflow is an infinite, still outward, bound
+            sl = np.where(S > 0, down_array(fl - S), fl)
+            sh = np.where(S > 0, up_array(fh + S), fh)
         sl = np.where(ok[:, None], sl, -np.inf)
         sh = np.where(ok[:, None], sh, np.inf)
         return sl, sh, ok
