@@ -71,7 +71,10 @@ class Evaluator:
 
 def constant_enclosure(value):
     """Outward float interval ``(lo, hi)`` of an exact SymPy constant (rational, pi, sin(1)...)."""
-    value = sympy.sympify(value) if not isinstance(value, sympy.Basic) else value
+    if not isinstance(value, sympy.Basic):         # a Python number (never text: nothing is parsed)
+        if not isinstance(value, (int, float, Fraction)) or isinstance(value, bool):
+            raise TypeError(f"constant_enclosure: expected a SymPy constant or a number, found {type(value).__name__}")
+        value = sympy.Rational(Fraction(value))
     if value.is_Rational:
         from ..intervals.rounding import fraction_enclosure
         return fraction_enclosure(Fraction(int(value.p), int(value.q)))

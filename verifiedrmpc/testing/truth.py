@@ -37,7 +37,11 @@ def entries(expr):
     """The entries of a SymPy scalar or matrix, row-major."""
     if isinstance(expr, sympy.MatrixBase):
         return list(expr)
-    return [sympy.sympify(expr)]
+    if isinstance(expr, sympy.Basic):
+        return [expr]
+    if isinstance(expr, (int, float)) and not isinstance(expr, bool):   # never text: nothing is parsed
+        return [sympy.Float(expr) if isinstance(expr, float) else sympy.Integer(expr)]
+    raise TypeError(f"entries: expected a SymPy expression, matrix or number, found {type(expr).__name__}")
 
 
 def mpf_of(x):
