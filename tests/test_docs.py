@@ -232,3 +232,18 @@ def test_plant_file_page_quotes_the_embedded_mimo_plant_as_it_is():
     body = (ROOT / "verifiedrmpc" / "plant" / "embedded" / "coupled-oscillators.toml").read_text(encoding="utf-8")
     body = body[body.index('name = "coupled-oscillators"'):]
     assert "```toml\n" + body.rstrip() + "\n```" in page
+
+
+def test_plant_file_page_quotes_the_h_polytope_u_refusal(tmp_path, capsys):
+    page = (DOCS / "plant-file.md").read_text(encoding="utf-8")
+    quoted = re.search(r"stops with status 2 and `(sets\.U: [^`]+)`", page)
+    assert quoted, "plant-file.md no longer quotes the refusal of an H-polytope U"
+    path = _variant(tmp_path, "U = { lower = [-3], upper = [3] }", "U = { A = [[1], [-1]], b = [3, 3] }", "hu.toml")
+    assert main(["simulate", str(path), "--steps", "2"]) == 2
+    assert quoted.group(1) in capsys.readouterr().err
+
+
+def test_cli_page_describes_no_crash_on_an_empty_inner_input_box():
+    """A refused design whose V_inner_global is empty still gets its certificate (status 1)."""
+    page = (DOCS / "cli.md").read_text(encoding="utf-8")
+    assert "internal error" not in page.split("## `verifiedrmpc certify")[1].split("**Standard error**")[0]

@@ -18,7 +18,8 @@ Per step (paper Algorithm 1, with the gaps closed):
 5. ``V̲_{k+j|k} = V̲(X_{k+j|k})`` with growth: SISO takes the interval hull with the previous
    step's box of the same time and with ``V_inner_global`` (all lie in the interval ``∩V(x)``);
    MIMO keeps the previous box unless the hull is verified (a hull of two boxes inside a convex
-   set need not lie in it).  At j = 0 the exact ``V(x̂_k)`` rounded inward is used, grown alike.
+   set need not lie in it).  At j = 0 the set at the point ``x̂_k`` is used, grown alike: SISO the
+   exact interval ``V(x̂_k)`` rounded inward, MIMO a verified inner box of the parallelogram ``V(x̂_k)``.
 6. The QP (7) against the rows tightened by the solve margin μ; its float plan is then **checked**
    with outward rounding against the unmargined rows (every state row, the terminal row ``P_f``,
    the input rows) — the next step's candidate inherits the whole plan — and the applied

@@ -135,8 +135,9 @@ def verify_z(model, Z, search, X_spec, closed_form=False, tol=1e-7):
     witness = _witness_outside(model, Z, search, X_spec, coordinate) if hasattr(X_spec, "lower") else None
     if witness is not None:
         return {"status": "fail", "omega": omega, "witness": witness,
-                "detail": f"T^-1(Z) leaves X ({violation_text(X_spec, worst)}): the preimage of the "
-                          f"point z = {[round(v, 6) for v in witness['z']]} of Z lies outside X"}
+                "detail": f"T^-1(Z) leaves X (its enclosure over Z: {violation_text(X_spec, worst)}): the "
+                          f"verified preimage of the point z = {[round(v, 6) for v in witness['z']]} of Z lies "
+                          f"outside X by {witness['violation']:.3g}"}
     return {"status": "inconclusive", "omega": omega, "witness": None,
             "detail": f"the enclosure of T^-1(Z) exceeds X ({violation_text(X_spec, worst)}), but no point of Z was "
                       "found whose preimage does"}
