@@ -104,7 +104,8 @@ def bench_online(quick=False):
     out["online_step_p99_ms"] = metric(float(np.percentile(st, 99)), "ms", notes=f"99th percentile over {st.size} steps")
     out["qp_solve_ms"] = metric(float(np.median(qp)), "ms", notes="median QP solve inside the step (DAQP)")
     out["reach_sets_ms"] = metric(float(np.median(reach)), "ms",
-                                  notes="median of the chain j = 1..10 with the error sets and input boxes of every j")
+                                  notes="median of the chain j = 1..10 with the error sets and input boxes of every j (the plant's "
+                                        "step cache warm, as in operation)")
     base = _cvxpy_step_ms(d, 20 if quick else 40)
     out["baseline_cvxpy_rebuild_ms"] = metric(base, "ms", notes="the same step with the QP rebuilt in CVXPY (uncondensed, "
                                                                  "as a CVX user writes it) and solved by Clarabel")

@@ -104,6 +104,26 @@ def test_chain_mpmath_matches_fast(get_model):
         assert np.allclose(sa.upper, sb.upper, atol=1e-9 * (1 + width.max()))
 
 
+def test_remembered_steps_give_the_chain_bit_for_bit(get_model):
+    """The chain's step cache returns exactly what a fresh validated step computes, and a caller
+    that changes the lists it got back cannot change what the cache holds."""
+    from verifiedrmpc.reach import chain as chain_mod
+    model = get_model("manipulator")
+    omega = ([-0.15, -0.22, -0.73, -1.7], [0.15, 0.22, 0.73, 1.7])
+    model.__dict__.pop("_chain_step_cache", None)
+    first, tubes = chain_mod.chain_lists(model, [0.05, -0.02, 0.1, 0.3], 10, omega=omega)
+    assert len(model.__dict__["_chain_step_cache"]) > 0
+    first[3][0][0] = 99.0                      # the caller's lists are its own
+    tubes[2][1][1] = -99.0
+    again, tubes2 = chain_mod.chain_lists(model, [0.05, -0.02, 0.1, 0.3], 10, omega=omega)
+    model.__dict__.pop("_chain_step_cache", None)
+    fresh, tubes3 = chain_mod.chain_lists(model, [0.05, -0.02, 0.1, 0.3], 10, omega=omega)
+    assert again == fresh and tubes2 == tubes3
+    for j in range(10):
+        lo, hi, tlo, thi, _, _ = integ.step_lists(model, fresh[j][0], fresh[j][1], z_form=False)
+        assert (tlo, thi) == tubes3[j]
+
+
 def test_tightness_one_step_manipulator(get_model):
     """Width of the validated end box / width of the sampled hull <= 1.05 (measured ~1.002)."""
     model = get_model("manipulator")

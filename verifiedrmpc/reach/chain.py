@@ -24,6 +24,25 @@ from .integrate import step_lists
 
 __all__ = ["ReachChain", "reach_chain", "chain_lists"]
 
+#: Validated steps remembered per compiled plant (late sets of the chain are often exactly the
+#: box of Ω ⊕ E or the previous step's set, so the same step recurs from one control step to the
+#: next; a step is a pure function of its box and input box, so a remembered one is as sound).
+STEP_CACHE_SIZE = 256
+
+
+def _cached_step(model, lo, hi, Ulo, Uhi, z_form):
+    """:func:`step_lists` of ``(lo, hi)`` under ``(Ulo, Uhi)``, from the plant's step cache."""
+    cache = model.__dict__.setdefault("_chain_step_cache", {})
+    key = (tuple(lo), tuple(hi), tuple(Ulo), tuple(Uhi), z_form)
+    out = cache.get(key)
+    if out is None:
+        out = step_lists(model, lo, hi, Ulo, Uhi, z_form=z_form)
+        if len(cache) >= STEP_CACHE_SIZE:
+            del cache[next(iter(cache))]          # the oldest entry
+        cache[key] = out
+    lo, hi, tlo, thi, substeps, z = out
+    return list(lo), list(hi), list(tlo), list(thi), substeps, z       # callers own their lists
+
 
 @dataclass(frozen=True)
 class ReachChain:
@@ -62,7 +81,7 @@ def chain_lists(model, x_hat, N, omega=None, previous=None, z_form=False, Ulo=No
         sets.append(cur)
         if j == N:
             break
-        lo, hi, tlo, thi, _, _ = step_lists(model, cur[0], cur[1], Ulo, Uhi, z_form=z_form)
+        lo, hi, tlo, thi, _, _ = _cached_step(model, cur[0], cur[1], Ulo, Uhi, z_form)
         tubes.append((tlo, thi))
         cur = _widen_by_errors(lo, hi, Elo, Ehi)
     return sets, tubes
