@@ -90,17 +90,33 @@ def _mimo_inner(model, Slo, Shi, budget):
     ])
     b = np.concatenate([Uhi - np.array(ohi), np.array(olo) - Ulo, np.zeros(m), np.zeros(m)])
     cost = np.concatenate([np.zeros(m), -1.0 / scale, np.zeros(m)])
-    bounds = [(None, None)] * m + [(0.0, None)] * m + [(0.0, None)] * m
-    res = scipy.optimize.linprog(cost, A_ub=A, b_ub=b, bounds=bounds, method="highs")
-    if res.status != 0:
+    x = _inner_box_lp(A, b, cost, m)
+    if x is None:
         return None
-    c, r = res.x[:m], res.x[m:2 * m]
+    c, r = x[:m], x[m:2 * m]
     for factor in _SHRINK:
         lo = (c - factor * r).tolist()
         hi = (c + factor * r).tolist()
         if verify_inner_box(model, Slo, Shi, lo, hi):
             return lo, hi
     return None
+
+
+def _inner_box_lp(A, b, cost, m):
+    """The float LP of :func:`_mimo_inner` (variables ``(c, r, s)``, ``r, s >= 0``): DAQP with a
+    zero Hessian (its proximal LP mode; ~40 µs), else SciPy's HiGHS.  Only a heuristic: the box it
+    yields is verified afterwards, so neither solver's accuracy matters for soundness."""
+    import daqp
+    n = 3 * m
+    big = 1e30                                        # DAQP's "no bound"
+    bu = np.concatenate([np.full(n, big), b])
+    bl = np.concatenate([np.full(m, -big), np.zeros(2 * m), np.full(b.size, -big)])
+    x, _, flag, _ = daqp.solve(np.zeros((n, n)), cost, A, bu, bl, np.zeros(bu.size, dtype=np.int32))
+    if flag >= 1 and np.all(np.isfinite(x)):
+        return np.asarray(x, dtype=float)
+    bounds = [(None, None)] * m + [(0.0, None)] * (2 * m)
+    res = scipy.optimize.linprog(cost, A_ub=A, b_ub=b, bounds=bounds, method="highs")
+    return res.x if res.status == 0 else None
 
 
 def verify_inner_box(model, Slo, Shi, vlo, vhi):
