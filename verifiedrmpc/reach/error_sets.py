@@ -24,13 +24,11 @@ from ..intervals.rounding import down, down_array, up, up_array
 from ..sets import rigor
 from ..sets import Box, Zonotope
 from .boxes import as_box, box_add, box_intersect, iadd, imul, isqr
-from .tolerances import R_BAR_REL
+from .tolerances import ONE_BOX_LIMIT, R_BAR_REL
 
 __all__ = ["error_set", "error_set_lists", "r_bar_bound", "error_sets_batch", "support_bounds_batch", "zonotope_of"]
 
 _mul, _add = imul, iadd
-#: Up to this many boxes the batch functions loop over one-box evaluations.
-_ONE_BOX_LIMIT = 64
 
 
 def _linear_term(Mlo, Mhi, Elo, Ehi, n, offset=None):
@@ -157,7 +155,7 @@ def error_sets_batch(model, lo, hi, r_bar=None):
     Elo, Ehi = np.asarray(model.E_lo, dtype=float), np.asarray(model.E_hi, dtype=float)
     SElo, SEhi = down_array(lo + Elo), up_array(hi + Ehi)
     # a few boxes: one-box calls (NumPy's per-operation cost dominates small batches)
-    evaluate = "boxes" if k <= _ONE_BOX_LIMIT else "batch"
+    evaluate = "boxes" if k <= ONE_BOX_LIMIT else "batch"
     mslo, mshi = getattr(model.M, evaluate)(lo, hi)
     mselo, msehi = getattr(model.M, evaluate)(SElo, SEhi)
     # the Hessian term is O(|E|^2): its natural enclosure is tight enough and much cheaper

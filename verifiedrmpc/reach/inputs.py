@@ -23,6 +23,7 @@ from ..errors import ReachError
 from ..intervals import bound_range
 from ..sets import Box
 from .boxes import as_box
+from .tolerances import ONE_BOX_LIMIT
 
 __all__ = ["inner_input_box", "inner_input_lists", "r_sign", "verify_inner_box", "siso_inner_batch"]
 
@@ -132,7 +133,7 @@ def siso_inner_batch(model, lo, hi):
     ``ok[j]`` is False where R's sign is not verified on ``S_j`` or the box is empty."""
     lo = np.atleast_2d(np.asarray(lo, dtype=float))
     hi = np.atleast_2d(np.asarray(hi, dtype=float))
-    evaluate = "boxes" if lo.shape[0] <= 64 else "batch"      # one-box calls beat NumPy on few boxes
+    evaluate = "boxes" if lo.shape[0] <= ONE_BOX_LIMIT else "batch"
     rlo, rhi = getattr(model.R, evaluate)(lo, hi)
     rlo, rhi = rlo[:, 0], rhi[:, 0]
     at_min, at_max = model.siso_input_bounds()

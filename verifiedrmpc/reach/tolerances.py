@@ -31,3 +31,6 @@ KRAWCZYK_ITERATIONS = 3
 R_BAR_REL = 2.0 ** -36
 #: Bound on the float error of the applied input, relative to 1 + max |U|, carried by W_sound.
 U_ROUNDING_REL = 2.0 ** -36
+#: Up to this many boxes the batch functions of the reach layer loop over one-box evaluations
+#: (NumPy's per-operation cost dominates small batches); above it they use the NumPy batch path.
+ONE_BOX_LIMIT = 64
