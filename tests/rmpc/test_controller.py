@@ -143,3 +143,20 @@ def test_no_unchecked_input_when_nothing_verifies(manipulator, monkeypatch):
     monkeypatch.setattr(cmod, "check_plan", lambda *a, **k: PlanCheck(ok=False, min_slack=-1.0, worst=("injected",)))
     u, info = ctrl.step(x0)
     assert u is None and info.source == "none"
+
+
+def test_remembered_error_supports_change_nothing(manipulator, monkeypatch):
+    """The controller's cache of error-set support values (keyed by box) gives the same inputs,
+    bit for bit, as computing every value afresh; the cached arrays are read-only."""
+    import verifiedrmpc.rmpc.controller as controller_module
+    runs = {}
+    for size in (512, 0):
+        monkeypatch.setattr(controller_module, "SUPPORT_CACHE_SIZE", size)
+        ctrl = Controller(manipulator)
+        runs[size] = [np.asarray(run_closed_loop(manipulator, ctrl, 25, "adversarial", seed=s)["u"]) for s in (3, 4)]
+        if size:
+            assert ctrl._support_cache, "nothing was remembered"
+            sup = next(iter(ctrl._support_cache.values()))
+            with pytest.raises(ValueError):
+                sup.E[0] = 0.0
+    assert all(np.array_equal(a, b) for a, b in zip(runs[512], runs[0]))

@@ -50,6 +50,9 @@ from .tightening import input_tightening, split_supports, state_tightening, w_ha
 
 __all__ = ["Controller", "StepInfo"]
 
+#: Error-set support values remembered per controller (cleared when full).
+SUPPORT_CACHE_SIZE = 512
+
 
 @dataclass
 class StepInfo:
@@ -134,6 +137,9 @@ class Controller:
         B0 = design.checks.get("initial_feasibility", {}).get("B0")
         self.B0 = None if B0 is None else (np.asarray(B0[0]), np.asarray(B0[1]))
         self.vertex_plans = {tuple(p["vertex"]): np.asarray(p["plan"], dtype=float) for p in design.vertex_plans}
+        # the error sets' support values by box: a pure function of the box, and the late sets of
+        # the chain recur exactly (the box of Ω ⊕ E) from one step to the next
+        self._support_cache = {}
         self.reset()
 
     def reset(self):
@@ -162,16 +168,26 @@ class Controller:
         """Support values of ``Ẽ(X_{k+j|k} ∩ hull Ω) ⊕ [−r̄, r̄]`` at every direction, all j at
         once (batch evaluation); ``None`` where the intersection is empty."""
         cuts = [box_intersect(lo, hi, *self.omega) for lo, hi in boxes]
-        valid = [i for i, c in enumerate(cuts) if c is not None]
         out = [None] * len(boxes)
-        if not valid:
-            return out
-        lo = np.array([cuts[i][0] for i in valid])
-        hi = np.array([cuts[i][1] for i in valid])
-        c, Mc, rE, rho = error_sets_batch(self.model, lo, hi, self.r_bar)
-        values = support_bounds_batch(self.data.D_lo, self.data.D_hi, c, Mc, rE, rho)
-        for col, i in enumerate(valid):
-            out[i] = split_supports(self.data, values[:, col])
+        cache = self._support_cache
+        keys = [None if c is None else (tuple(c[0]), tuple(c[1])) for c in cuts]
+        found = {key: cache[key] for key in keys if key is not None and key in cache}
+        todo = [i for i, key in enumerate(keys) if key is not None and key not in found]
+        if todo:
+            lo = np.array([cuts[i][0] for i in todo])
+            hi = np.array([cuts[i][1] for i in todo])
+            c, Mc, rE, rho = error_sets_batch(self.model, lo, hi, self.r_bar)
+            values = support_bounds_batch(self.data.D_lo, self.data.D_hi, c, Mc, rE, rho)
+            values.setflags(write=False)               # shared by later steps: never written
+            new = {keys[i]: split_supports(self.data, values[:, col]) for col, i in enumerate(todo)}
+            if len(cache) + len(new) > SUPPORT_CACHE_SIZE:
+                cache.clear()
+            if SUPPORT_CACHE_SIZE:
+                cache.update(new)
+            found.update(new)
+        for i, key in enumerate(keys):
+            if key is not None:
+                out[i] = found[key]
         return out
 
     def _support_values(self, sups, t0):
