@@ -50,8 +50,29 @@ from .tightening import input_tightening, split_supports, state_tightening, w_ha
 
 __all__ = ["Controller", "StepInfo"]
 
-#: Error-set support values remembered per controller (cleared when full).
+#: Error-set support values and inner input boxes remembered per controller, by box (each
+#: cache is cleared when full; 0 remembers nothing).
 SUPPORT_CACHE_SIZE = 512
+
+
+def _remembered(cache, keys, compute):
+    """The values of ``keys`` (``None`` for a ``None`` key): those in ``cache`` from it, the others
+    from ``compute(indices)`` (their values in order, one index per distinct key), which are then
+    remembered.  The values must be pure functions of their keys (boxes)."""
+    found = {k: cache[k] for k in keys if k is not None and k in cache}
+    todo, seen = [], set()
+    for i, k in enumerate(keys):
+        if k is not None and k not in found and k not in seen:
+            todo.append(i)
+            seen.add(k)
+    if todo:
+        new = dict(zip((keys[i] for i in todo), compute(todo)))
+        if len(cache) + len(new) > SUPPORT_CACHE_SIZE:
+            cache.clear()
+        if SUPPORT_CACHE_SIZE:
+            cache.update(new)
+        found.update(new)
+    return [None if k is None else found[k] for k in keys]
 
 
 @dataclass
@@ -140,6 +161,7 @@ class Controller:
         # the error sets' support values by box: a pure function of the box, and the late sets of
         # the chain recur exactly (the box of Ω ⊕ E) from one step to the next
         self._support_cache = {}
+        self._input_cache = {}                  # V̲ of a box, likewise
         self.reset()
 
     def reset(self):
@@ -168,27 +190,17 @@ class Controller:
         """Support values of ``Ẽ(X_{k+j|k} ∩ hull Ω) ⊕ [−r̄, r̄]`` at every direction, all j at
         once (batch evaluation); ``None`` where the intersection is empty."""
         cuts = [box_intersect(lo, hi, *self.omega) for lo, hi in boxes]
-        out = [None] * len(boxes)
-        cache = self._support_cache
         keys = [None if c is None else (tuple(c[0]), tuple(c[1])) for c in cuts]
-        found = {key: cache[key] for key in keys if key is not None and key in cache}
-        todo = [i for i, key in enumerate(keys) if key is not None and key not in found]
-        if todo:
+
+        def compute(todo):
             lo = np.array([cuts[i][0] for i in todo])
             hi = np.array([cuts[i][1] for i in todo])
             c, Mc, rE, rho = error_sets_batch(self.model, lo, hi, self.r_bar)
             values = support_bounds_batch(self.data.D_lo, self.data.D_hi, c, Mc, rE, rho)
             values.setflags(write=False)               # shared by later steps: never written
-            new = {keys[i]: split_supports(self.data, values[:, col]) for col, i in enumerate(todo)}
-            if len(cache) + len(new) > SUPPORT_CACHE_SIZE:
-                cache.clear()
-            if SUPPORT_CACHE_SIZE:
-                cache.update(new)
-            found.update(new)
-        for i, key in enumerate(keys):
-            if key is not None:
-                out[i] = found[key]
-        return out
+            return [split_supports(self.data, values[:, col]) for col in range(len(todo))]
+
+        return _remembered(self._support_cache, keys, compute)
 
     def _support_values(self, sups, t0):
         """Per time offset j: Ŵ values (lags, rows) and Ẽ values, after nesting and capping."""
@@ -219,19 +231,28 @@ class Controller:
         """V̲_{k+j|k}, j = 0 … N−1, grown (module docstring); SISO boxes in one batch."""
         boxes = [(list(x_hat), list(x_hat))] + [
             (chain_sets[j] if chain_sets is not None else self.omega_E) for j in range(1, self.N)]
-        news = [None] * self.N
-        if self.m == 1:
-            try:
-                vlo, vhi, ok = siso_inner_batch(self.model, [b[0] for b in boxes], [b[1] for b in boxes])
-                news = [([float(vlo[j])], [float(vhi[j])]) if ok[j] else None for j in range(self.N)]
-            except VerifiedRMPCError:
-                pass
-        else:
-            for j, (lo, hi) in enumerate(boxes):
+        keys = [(tuple(lo), tuple(hi)) for lo, hi in boxes]
+
+        def compute(todo):
+            if self.m == 1:
                 try:
-                    news[j] = inner_input_lists(self.model, lo, hi)
+                    vlo, vhi, ok = siso_inner_batch(self.model, [boxes[j][0] for j in todo],
+                                                    [boxes[j][1] for j in todo])
                 except VerifiedRMPCError:
-                    news[j] = None
+                    return [None] * len(todo)
+                return [((float(vlo[c]),), (float(vhi[c]),)) if ok[c] else None for c in range(len(todo))]
+            out = []
+            for j in todo:
+                try:
+                    box = inner_input_lists(self.model, *boxes[j])
+                except VerifiedRMPCError:
+                    box = None
+                out.append(None if box is None else (tuple(box[0]), tuple(box[1])))
+            return out
+
+        # remembered as tuples; each use gets lists of its own
+        news = [None if v is None else (list(v[0]), list(v[1]))
+                for v in _remembered(self._input_cache, keys, compute)]
         out = []
         for j in range(self.N):
             old = self.prev_Vbox.get(t0 + j, self.V_global)
