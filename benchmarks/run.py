@@ -3,7 +3,7 @@
 Prints a table and writes JSON with one object per metric,
 ``{"value", "unit", "baseline", "ratio", "notes"}``.  Ratios compare against baselines
 measured in the same run; absolute times depend on the machine (the README quotes them with the
-machine they came from).  The metrics are listed in ``docs/testing.md``; the interval and
+machine they came from).  The metrics are listed in ``docs/testing.md`` (Benchmarks); the interval and
 max-RPI benchmarks live here, the others in ``loop_bench.py`` (reach, online step, design,
 envelope, certify), ``qp_bench.py`` (the QP alone) and ``campaign_bench.py`` (campaign
 throughput).
