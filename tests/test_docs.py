@@ -247,3 +247,12 @@ def test_cli_page_describes_no_crash_on_an_empty_inner_input_box():
     """A refused design whose V_inner_global is empty still gets its certificate (status 1)."""
     page = (DOCS / "cli.md").read_text(encoding="utf-8")
     assert "internal error" not in page.split("## `verifiedrmpc certify")[1].split("**Standard error**")[0]
+
+
+def test_every_benchmark_key_is_documented():
+    text = (ROOT / "benchmarks" / "run.py").read_text(encoding="utf-8")
+    keys = re.findall(r'"(\w+)"', text[text.index("ALL_KEYS = ["):text.index("]", text.index("ALL_KEYS = ["))])
+    assert len(keys) > 15
+    page = (DOCS / "testing.md").read_text(encoding="utf-8")
+    table = page[page.index("## Benchmarks"):]
+    assert [k for k in keys if f"`{k}`" not in table] == []
