@@ -65,6 +65,7 @@ def test_suite_passes_on_an_embedded_and_a_custom_plant(env):
 
 
 def test_without_a_plant_the_plugin_adds_nothing(env):
+    # a stand-in for the user's own test file in the temporary project (its content is not the point)
     env.makepyfile(test_one="def test_one():\n    assert True\n")
     result = _inline(env)
     result.assert_outcomes(passed=1)
@@ -73,6 +74,7 @@ def test_without_a_plant_the_plugin_adds_nothing(env):
 
 def test_collection_names_marks_and_plants(env):
     """One item per property and plant; a comma list; the marker selects the suite alone."""
+    # a stand-in user test that the marker must deselect
     env.makepyfile(test_user="def test_user():\n    assert True\n")
     result = _inline(env, "--co", "-q", "--vr-plant", "scalar.toml,example2d", "-m", "vr_soundness")
     out = result.stdout.str()

@@ -58,7 +58,8 @@ SUPPORT_CACHE_SIZE = 512
 def _remembered(cache, keys, compute):
     """The values of ``keys`` (``None`` for a ``None`` key): those in ``cache`` from it, the others
     from ``compute(indices)`` (their values in order, one index per distinct key), which are then
-    remembered.  The values must be pure functions of their keys (boxes)."""
+    remembered — except that of ``keys[0]``, the set at ``x̂_k`` (it does not recur and would only
+    crowd the cache out).  The values must be pure functions of their keys (boxes)."""
     found = {k: cache[k] for k in keys if k is not None and k in cache}
     todo, seen = [], set()
     for i, k in enumerate(keys):
@@ -67,11 +68,13 @@ def _remembered(cache, keys, compute):
             seen.add(k)
     if todo:
         new = dict(zip((keys[i] for i in todo), compute(todo)))
+        found.update(new)
+        if todo[0] == 0:
+            del new[keys[0]]
         if len(cache) + len(new) > SUPPORT_CACHE_SIZE:
             cache.clear()
         if SUPPORT_CACHE_SIZE:
             cache.update(new)
-        found.update(new)
     return [None if k is None else found[k] for k in keys]
 
 
