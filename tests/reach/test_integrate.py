@@ -278,6 +278,8 @@ def test_unsound_remainder_is_caught(get_model, monkeypatch):
     lo, hi = np.array([0.3, 0.5]) - 0.02, np.array([0.3, 0.5]) + 0.02
     monkeypatch.setattr(integ, "_remainder", lambda model, *a, **k: ([0.0] * model.n, [0.0] * model.n))
     monkeypatch.setattr(integ, "box_intersect", lambda alo, ahi, blo, bhi: (alo, ahi))
+    # the variant is of the Python step; the compiled one equals it bit for bit (test_compiled.py)
+    monkeypatch.setattr(integ.compiled, "programs", lambda model, h: None)
     step = reach_step(model, (lo, hi), z_form=False)
     misses = 0
     for x0, u in zip(_samples(rng, lo, hi, 16), _inputs(rng, model, 16)):

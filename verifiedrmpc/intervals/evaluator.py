@@ -37,7 +37,7 @@ import numpy as np
 import sympy
 
 from ..errors import DimensionError, DomainError, IntervalError
-from . import fast
+from . import fast, kernel
 from .derivatives import derivative_tape
 from .fast import OutsideDomain
 from .reference import IV, lower, ref_const, ref_op, upper
@@ -157,11 +157,21 @@ class _BoxProgram:
         self.steps = tuple((fn, out, a, b) for fn, out, a, b, _ in steps)
         self.n = tape.n_vars
         self.outputs = tape.outputs
+        self.kernel = kernel.pack_natural(tape, self.template, self.steps)
 
     def run(self, lo, hi):
         n = self.n
         if len(lo) != n or len(hi) != n:
             raise DimensionError(f"expected a box of dimension {n}, got {len(lo)} and {len(hi)} coordinates")
+        if self.kernel is not None:         # the same program compiled (see .kernel); None: run it here
+            out = kernel.natural_program(self.kernel, lo, hi)
+            if out is not None:
+                return out
+        return self.run_python(lo, hi)
+
+    def run_python(self, lo, hi):
+        """The program interpreted (what :meth:`run` does without the compiled kernel)."""
+        n = self.n
         R = self.template.copy()
         for j in range(n):
             R[j] = (lo[j], hi[j])
@@ -256,11 +266,21 @@ class _MeanValueBox:
                 plan.append((i, tape.outputs[i], cover, tuple(unit), tuple(scaled), tuple(prod), tuple(const)))
         self.plan = tuple(plan)
         self.outputs = tape.outputs
+        self.kernel = kernel.pack_mean_value(tape, self.template, self.steps, len(primal), self.plan)
 
     def run(self, lo, hi):
         n = self.n
         if len(lo) != n or len(hi) != n:
             raise DimensionError(f"expected a box of dimension {n}, got {len(lo)} and {len(hi)} coordinates")
+        if self.kernel is not None:         # the same program compiled (see .kernel); None: run it here
+            out = kernel.mean_value_program(self.kernel, lo, hi)
+            if out is not None:
+                return out
+        return self.run_python(lo, hi)
+
+    def run_python(self, lo, hi):
+        """The program interpreted (what :meth:`run` does without the compiled kernel)."""
+        n = self.n
         R = self.template.copy()
         for j in range(n):
             l = lo[j]

@@ -38,6 +38,7 @@ from ..errors import ReachError
 from ..intervals.rounding import down, fraction_enclosure, up
 from ..sets import Box
 from ..sets import rigor
+from . import compiled
 from .boxes import (as_box, box_add, box_contains, box_hull, box_inflate, box_intersect, box_mid,
                     box_scale_time, exp_upper, iadd, imul)
 from .tolerances import (INFLATION_ABS_REL, INFLATION_REL, KRAWCZYK_ITERATIONS, MAX_SUBSTEPS,
@@ -100,12 +101,18 @@ def apriori_enclosure(model, Slo, Shi, Ulo, Uhi, h_hi):
     return None
 
 
-def _remainder(model, h_lo, h_hi, Blo, Bhi, Ulo, Uhi, t_from_zero=True):
-    """``[0 or h_lo, h_hi]^{k+1}/(k+1)! * c_{k+1}(B, U)``, componentwise (outward)."""
+def _remainder_factors(model, h_lo, h_hi, t_from_zero=True):
+    """Enclosure ``(c_lo, c_hi)`` of ``t^{k+1}/(k+1)!`` for ``t`` in ``[0 or h_lo, h_hi]``."""
     k1 = model.order + 1
     fact = math.factorial(k1)
     c_hi = up(up(h_hi ** k1) / fact) if h_hi > 0 else 0.0
     c_lo = 0.0 if t_from_zero else max(down(down(h_lo ** k1) / fact), 0.0)
+    return c_lo, c_hi
+
+
+def _remainder(model, h_lo, h_hi, Blo, Bhi, Ulo, Uhi, t_from_zero=True):
+    """``[0 or h_lo, h_hi]^{k+1}/(k+1)! * c_{k+1}(B, U)``, componentwise (outward)."""
+    c_lo, c_hi = _remainder_factors(model, h_lo, h_hi, t_from_zero)
     # the remainder is O(h^{k+1}): the natural form over B is enough
     rlo, rhi = model.remainder_coefficient.natural(Blo + Ulo, Bhi + Uhi)
     out_lo, out_hi = [], []
@@ -331,15 +338,27 @@ def step_lists(model, Slo, Shi, Ulo=None, Uhi=None, h=None, z_form=True, want_tu
         tube = None
         ok = True
         z = None
+        packed = compiled.programs(model, hs)
+        if packed is not None:
+            factors = _remainder_factors(model, *fraction_enclosure(hs), t_from_zero=False)
         for _ in range(substeps):
-            B = apriori_enclosure(model, lo, hi, Ulo, Uhi, h_hi)
-            if B is None:
+            # the compiled sub-step gives the very doubles of the Python one (see .compiled)
+            status = (compiled.substep(packed, lo, hi, Ulo, Uhi, h_hi, *factors) if packed is not None
+                      else (compiled.FALLBACK,))
+            if status[0] == compiled.NO_APRIORI:
                 ok = False
                 break
-            Blo, Bhi = B
+            if status[0] == compiled.OK:
+                (Blo, Bhi), (nlo, nhi), share = status[1:]
+            else:
+                B = apriori_enclosure(model, lo, hi, Ulo, Uhi, h_hi)
+                if B is None:
+                    ok = False
+                    break
+                Blo, Bhi = B
+                nlo, nhi, share = _endpoint(model, lo, hi, Ulo, Uhi, hs, Blo, Bhi)
             piece = _tube_of_step(model, lo, hi, Ulo, Uhi, hs, Blo, Bhi) if want_tube else (Blo, Bhi)
             tube = piece if tube is None else box_hull(*tube, *piece)
-            nlo, nhi, share = _endpoint(model, lo, hi, Ulo, Uhi, hs, Blo, Bhi)
             if share > REMAINDER_SHARE and substeps < MAX_SUBSTEPS:
                 ok = False                 # the remainder dominates: a shorter step is tighter
                 break
