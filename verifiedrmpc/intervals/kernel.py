@@ -65,14 +65,52 @@ def _jit(fn):
 # ---------------------------------------------------------------------------- operations
 # Each returns (lo, hi, ok); ok False: the Python operation would raise or go through NaN.
 
-@_jit
-def _dn(x):
-    return np.nextafter(x, NINF)
+if numba is not None:
+    from numba.core import types as _types
+    from numba.extending import intrinsic as _intrinsic
+
+    @_intrinsic
+    def _bits(typingctx, x):
+        """The IEEE 754 bit pattern of a double, as an int64 (an LLVM bitcast)."""
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(_types.int64))
+        return _types.int64(_types.float64), codegen
+
+    @_intrinsic
+    def _double(typingctx, x):
+        """The double with the bit pattern ``x`` (an LLVM bitcast)."""
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(_types.float64))
+        return _types.float64(_types.int64), codegen
+else:                                  # pragma: no cover - the kernel is off without Numba
+    def _bits(x):
+        return int(np.float64(x).view(np.int64))
+
+    def _double(b):
+        return float(np.int64(b).view(np.float64))
 
 
 @_jit
 def _up(x):
-    return np.nextafter(x, INF)
+    """``nextafter(x, +inf)`` by the bit pattern (the doubles of one sign are ordered as their
+    patterns): the same double as ``math.nextafter``, checked by the test-suite."""
+    if x != x or x == INF:
+        return x
+    if x == 0.0:
+        return 5e-324
+    b = _bits(x)
+    return _double(b + 1 if x > 0.0 else b - 1)
+
+
+@_jit
+def _dn(x):
+    """``nextafter(x, -inf)`` by the bit pattern."""
+    if x != x or x == NINF:
+        return x
+    if x == 0.0:
+        return -5e-324
+    b = _bits(x)
+    return _double(b - 1 if x > 0.0 else b + 1)
 
 
 @_jit

@@ -15,7 +15,7 @@ import math
 import numpy as np
 
 from ..intervals import kernel
-from ..intervals.kernel import FALLBACK, OK, run_mean_value, run_natural
+from ..intervals.kernel import FALLBACK, OK, _dn, _up, run_mean_value, run_natural
 from .tolerances import INFLATION_ABS_REL, INFLATION_REL, PICARD_ITERATIONS, PICARD_TIGHTEN
 
 __all__ = ["NO_APRIORI", "substep", "programs"]
@@ -53,12 +53,12 @@ def _scaled_sum(Slo, Shi, h_hi, flo, fhi):
     lo = np.empty(n)
     hi = np.empty(n)
     for i in range(n):
-        d = np.nextafter(h_hi * flo[i], -_INF)
+        d = _dn(h_hi * flo[i])
         t = 0.0 if not d < 0.0 else d              # min(0.0, d)
-        lo[i] = np.nextafter(Slo[i] + t, -_INF)
-        d = np.nextafter(h_hi * fhi[i], _INF)
+        lo[i] = _dn(Slo[i] + t)
+        d = _up(h_hi * fhi[i])
         t = 0.0 if not d > 0.0 else d              # max(0.0, d)
-        hi[i] = np.nextafter(Shi[i] + t, _INF)
+        hi[i] = _up(Shi[i] + t)
     return lo, hi
 
 
@@ -79,8 +79,8 @@ def _apriori(F, Slo, Shi, Ulo, Uhi, h_hi):
                 m = abs(b)
             e = INFLATION_ABS_REL * m + _TINY
             d = INFLATION_REL * (b - a) + e
-            Blo[i] = np.nextafter(a - d, -_INF)
-            Bhi[i] = np.nextafter(b + d, _INF)
+            Blo[i] = _dn(a - d)
+            Bhi[i] = _up(b + d)
         status, flo, fhi = _natural(F, _cat(Blo, Ulo), _cat(Bhi, Uhi))
         if status != OK:
             return FALLBACK, Slo, Shi
@@ -144,10 +144,10 @@ def _substep(F, P, Rc, Slo, Shi, Ulo, Uhi, h_hi, c_lo, c_hi):
     for i in range(n):
         a = rlo[i]                                   # integrate._imul_pos(c_lo, c_hi, a, b)
         b = rhi[i]
-        ra = np.nextafter(c_lo * a, -_INF) if a >= 0 else np.nextafter(c_hi * a, -_INF)
-        rb = np.nextafter(c_hi * b, _INF) if b >= 0 else np.nextafter(c_lo * b, _INF)
-        x = np.nextafter(plo[i] + ra, -_INF)          # box_add
-        y = np.nextafter(phi[i] + rb, _INF)
+        ra = _dn(c_lo * a) if a >= 0 else _dn(c_hi * a)
+        rb = _up(c_hi * b) if b >= 0 else _up(c_lo * b)
+        x = _dn(plo[i] + ra)          # box_add
+        y = _up(phi[i] + rb)
         if Blo[i] > x:                               # box_intersect(., B): max(x, Blo)
             x = Blo[i]
         if Bhi[i] < y:
@@ -202,3 +202,290 @@ def substep(packed, Slo, Shi, Ulo, Uhi, h_hi, c_lo, c_hi):
     if status != OK:
         return status, None, None, 0.0
     return OK, (Blo.tolist(), Bhi.tolist()), (lo.tolist(), hi.tolist()), share
+
+
+# ------------------------------------------------------------------------- error sets Ẽ(S)
+@_jit
+def _imul(al, ah, bl, bh):
+    """reach.boxes.imul: (lo, hi, ok); ok False where a product is NaN (0 * inf)."""
+    p1 = al * bl
+    p2 = al * bh
+    p3 = ah * bl
+    p4 = ah * bh
+    if p1 != p1 or p2 != p2 or p3 != p3 or p4 != p4:
+        return 0.0, 0.0, False
+    lo = p1
+    if p2 < lo:
+        lo = p2
+    if p3 < lo:
+        lo = p3
+    if p4 < lo:
+        lo = p4
+    hi = p1
+    if p2 > hi:
+        hi = p2
+    if p3 > hi:
+        hi = p3
+    if p4 > hi:
+        hi = p4
+    return _dn(lo), _up(hi), True
+
+
+@_jit
+def _linear_term(Mlo, Mhi, Mc, Elo, Ehi, n):
+    """error_sets._linear_term with an offset: ``Σ_j (M_ij − Mc_ij) E_j`` per row."""
+    out_lo = np.empty(n)
+    out_hi = np.empty(n)
+    for i in range(n):
+        lo = 0.0
+        hi = 0.0
+        for j in range(n):
+            o = Mc[i * n + j]
+            a = _dn(Mlo[i * n + j] - o)
+            b = _up(Mhi[i * n + j] - o)
+            if a == 0.0 and b == 0.0:
+                continue
+            p, q, ok = _imul(a, b, Elo[j], Ehi[j])
+            if not ok:
+                return False, out_lo, out_hi
+            lo = _dn(lo + p)
+            hi = _up(hi + q)
+        out_lo[i] = lo
+        out_hi[i] = hi
+    return True, out_lo, out_hi
+
+
+@_jit
+def _isqr(al, ah):
+    """reach.boxes.isqr."""
+    if al >= 0:
+        d = _dn(al * al)
+        return (d if not 0.0 > d else 0.0), _up(ah * ah)
+    if ah <= 0:
+        d = _dn(ah * ah)
+        return (d if not 0.0 > d else 0.0), _up(al * al)
+    m = -al
+    if ah > m:
+        m = ah
+    return 0.0, _up(m * m)
+
+
+@_jit
+def _quadratic_term(Hlo, Hhi, Elo, Ehi, n):
+    """error_sets._quadratic_term: ``½ eᵀ H_i e`` per row."""
+    out_lo = np.empty(n)
+    out_hi = np.empty(n)
+    sq_lo = np.empty(n)
+    sq_hi = np.empty(n)
+    for j in range(n):
+        sq_lo[j], sq_hi[j] = _isqr(Elo[j], Ehi[j])
+    for i in range(n):
+        lo = 0.0
+        hi = 0.0
+        base = i * n * n
+        for j in range(n):
+            a = Hlo[base + j * n + j]
+            b = Hhi[base + j * n + j]
+            if not (a == 0.0 and b == 0.0):
+                p, q, ok = _imul(a, b, sq_lo[j], sq_hi[j])
+                if not ok:
+                    return False, out_lo, out_hi
+                lo = _dn(lo + _dn(0.5 * p))
+                hi = _up(hi + _up(0.5 * q))
+            for l in range(j + 1, n):
+                a = Hlo[base + j * n + l]
+                b = Hhi[base + j * n + l]
+                if a == 0.0 and b == 0.0:
+                    continue
+                el, eh, ok = _imul(Elo[j], Ehi[j], Elo[l], Ehi[l])
+                if not ok:
+                    return False, out_lo, out_hi
+                p, q, ok = _imul(a, b, el, eh)
+                if not ok:
+                    return False, out_lo, out_hi
+                lo = _dn(lo + p)
+                hi = _up(hi + q)
+        out_lo[i] = lo
+        out_hi[i] = hi
+    return True, out_lo, out_hi
+
+
+@_jit
+def _error_residual(Mp, Hp, Slo, Shi, Elo, Ehi):
+    """The ``M_c`` and residual box of error_sets.error_set_lists (without r̄): (status, Mc, lo, hi)."""
+    n = Slo.shape[0]
+    SElo = np.empty(n)
+    SEhi = np.empty(n)
+    for i in range(n):
+        SElo[i] = _dn(Slo[i] + Elo[i])
+        SEhi[i] = _up(Shi[i] + Ehi[i])
+    status, mslo, mshi = _both(Mp, Slo, Shi)
+    Mc = np.empty(n * n)
+    if status != OK:
+        return FALLBACK, Mc, Slo, Shi
+    status, mselo, msehi = _both(Mp, SElo, SEhi)
+    if status != OK:
+        return FALLBACK, Mc, Slo, Shi
+    status, hlo, hhi = _both(Hp, SElo, SEhi)
+    if status != OK:
+        return FALLBACK, Mc, Slo, Shi
+    ok, qlo, qhi = _quadratic_term(hlo, hhi, Elo, Ehi, n)
+    if not ok:
+        return FALLBACK, Mc, Slo, Shi
+    for t in range(n * n):
+        Mc[t] = mslo[t] + 0.5 * (mshi[t] - mslo[t])
+    ok, tlo, thi = _linear_term(mslo, mshi, Mc, Elo, Ehi, n)
+    if not ok:
+        return FALLBACK, Mc, Slo, Shi
+    ok, vlo, vhi = _linear_term(mselo, msehi, Mc, Elo, Ehi, n)
+    if not ok:
+        return FALLBACK, Mc, Slo, Shi
+    rlo = np.empty(n)
+    rhi = np.empty(n)
+    empty = False
+    for i in range(n):
+        a = _dn(tlo[i] + qlo[i])       # box_add(linear, quad)
+        b = _up(thi[i] + qhi[i])
+        tlo[i] = a
+        thi[i] = b
+        rlo[i] = a if not vlo[i] > a else vlo[i]      # box_intersect(taylor, mean value)
+        rhi[i] = b if not vhi[i] < b else vhi[i]
+        if rlo[i] > rhi[i]:
+            empty = True
+    if empty:
+        return OK, Mc, tlo, thi
+    return OK, Mc, rlo, rhi
+
+
+@_jit
+def _error_zonotopes(Mp, Hp, lo, hi, Elo, Ehi, rb):
+    k, n = lo.shape
+    centers = np.empty((k, n))
+    Mc = np.empty((k, n, n))
+    rho = np.empty((k, n))
+    for s in range(k):
+        status, mc, rlo, rhi = _error_residual(Mp, Hp, lo[s], hi[s], Elo, Ehi)
+        if status != OK:
+            return FALLBACK, centers, Mc, rho
+        for i in range(n):
+            a = _dn(rlo[i] - rb[i])
+            b = _up(rhi[i] + rb[i])
+            mid = a + 0.5 * (b - a)
+            d = b - mid
+            if mid - a > d:
+                d = mid - a
+            centers[s, i] = mid
+            rho[s, i] = _up(d)
+            for j in range(n):
+                Mc[s, i, j] = mc[i * n + j]
+    return OK, centers, Mc, rho
+
+
+def error_programs(model):
+    """The packed mean-value programs of ``M`` and the Hessians of ``T``, or None."""
+    cache = model.__dict__.get("_compiled_error_programs", False)
+    if cache is False:
+        cache = None
+        if kernel.ENABLED and model.backend == "fast":
+            M, H = model.M.fn, model.hessians.fn
+            mv_M = M._mean_value_box() if M._mv_box is None else M._mv_box
+            mv_H = H._mean_value_box() if H._mv_box is None else H._mv_box
+            if mv_M is not None and mv_H is not None and mv_M.kernel is not None and mv_H.kernel is not None:
+                cache = (mv_M.kernel, mv_H.kernel)
+        model.__dict__["_compiled_error_programs"] = cache
+    return cache
+
+
+def error_zonotopes(packed, lo, hi, Elo, Ehi, r_bar):
+    """Per box ``S_s`` (rows of ``lo``, ``hi``): ``(centers, Mc, rho)`` of the zonotope
+    ``centers_s + Mc_s E + diag(rho_s) [−1, 1]^n ⊇ Ẽ(S_s) ⊕ [−r̄, r̄]`` for a symmetric ``E``, from
+    the ``M_c`` and residual box of :func:`.error_sets.error_set_lists` (the same doubles), or
+    None (run the NumPy version)."""
+    Mp, Hp = packed
+    status, centers, Mc, rho = _error_zonotopes(Mp, Hp, lo, hi, Elo, Ehi, r_bar)
+    return None if status != OK else (centers, Mc, rho)
+
+
+# ------------------------------------------------------------------------ support values
+_U = 2.0 ** -53
+
+
+@_jit
+def _support_upper(Dlo, Dhi, centers, Mc, rE, rho):
+    q, n = Dlo.shape
+    k = centers.shape[0]
+    out = np.empty((q, k))
+    Dm = np.empty(n)
+    Dr = np.empty(n)
+    bound = np.empty((k, n))
+    c_n = 2.0 * (n + 2) * _U                            # the dot-product bound of sets.rigor
+    slack = (n + 1) * _TINY
+    for s in range(k):                                   # |c| + |Mc| r_E + ρ, rounded up
+        for i in range(n):
+            t = 0.0
+            for l in range(n):
+                t = _up(t + _up(abs(Mc[s, i, l]) * rE[l]))
+            bound[s, i] = _up(_up(abs(centers[s, i]) + t) + rho[s, i])
+    for p in range(q):
+        wide = False
+        for i in range(n):
+            m = Dlo[p, i] + 0.5 * (Dhi[p, i] - Dlo[p, i])
+            r = Dhi[p, i] - m
+            if m - Dlo[p, i] > r:
+                r = m - Dlo[p, i]
+            Dm[i] = m
+            if r != 0.0:                                 # r = 0 only for Dlo = m = Dhi exactly
+                Dr[i] = _up(r)
+                wide = True
+            else:
+                Dr[i] = 0.0
+        for s in range(k):
+            # each bound: computed sum + up(c_n Σ|terms|) + (n + 1) 2^-1074, rounded up
+            sc = 0.0
+            ac = 0.0
+            sr = 0.0
+            ar = 0.0
+            sw = 0.0
+            aw = 0.0
+            for i in range(n):
+                t = Dm[i] * centers[s, i]
+                sc += t
+                ac += abs(t)
+                t = abs(Dm[i]) * rho[s, i]
+                sr += t
+                ar += t
+                if wide:
+                    t = Dr[i] * bound[s, i]
+                    sw += t
+                    aw += t
+            sg = 0.0
+            ag = 0.0
+            for l in range(n):
+                sl = 0.0
+                al = 0.0
+                for i in range(n):
+                    t = Dm[i] * Mc[s, i, l]
+                    sl += t
+                    al += abs(t)
+                mag = _up(abs(sl) + _up(_up(c_n * al) + slack))
+                t = mag * rE[l]
+                sg += t
+                ag += t
+            total = 0.0
+            for v, a in ((sc, ac), (sg, ag), (sr, ar), (sw, aw)):
+                b = _up(v + _up(_up(c_n * a) + slack))
+                total = _up(total + b)
+            if not math.isfinite(total):
+                total = _INF
+            out[p, s] = total
+    return out
+
+
+def support_upper(Dlo, Dhi, centers, Mc, rE, rho):
+    """Upper bounds ``(q, k)`` of the supports of the zonotopes ``centers_s + Mc_s diag(rE) ξ +
+    diag(rho_s) η`` (``|ξ|, |η| <= 1``) at the interval directions ``[Dlo, Dhi]``:
+    ``h(d) <= d̃ᵀc + Σ_l |d̃ᵀ Mc[:, l]| r_E,l + Σ_i |d̃_i| ρ_i + rad(d)ᵀ(|c| + |Mc| r_E + ρ)``,
+    each dot product bounded as in :mod:`verifiedrmpc.sets.rigor`."""
+    return _support_upper(np.ascontiguousarray(Dlo, dtype=float), np.ascontiguousarray(Dhi, dtype=float),
+                          np.ascontiguousarray(centers, dtype=float), np.ascontiguousarray(Mc, dtype=float),
+                          np.ascontiguousarray(rE, dtype=float), np.ascontiguousarray(rho, dtype=float))

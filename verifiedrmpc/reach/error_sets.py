@@ -19,10 +19,11 @@ contains 0 because ``0 ∈ E`` and the residual vanishes at ``e = 0``.
 
 import numpy as np
 
-from ..intervals import fast
+from ..intervals import fast, kernel
 from ..intervals.rounding import down, down_array, up, up_array
 from ..sets import rigor
 from ..sets import Box, Zonotope
+from . import compiled
 from .boxes import as_box, box_add, box_intersect, iadd, imul, isqr
 from .tolerances import ONE_BOX_LIMIT, R_BAR_REL
 
@@ -153,6 +154,14 @@ def error_sets_batch(model, lo, hi, r_bar=None):
     hi = np.atleast_2d(np.asarray(hi, dtype=float))
     k, n = lo.shape
     Elo, Ehi = np.asarray(model.E_lo, dtype=float), np.asarray(model.E_hi, dtype=float)
+    packed = compiled.error_programs(model) if k <= ONE_BOX_LIMIT else None
+    if packed is not None and np.all(Elo == -Ehi):
+        # compiled: the M_c and residual box of error_set_lists per box (the same doubles)
+        rb = np.zeros(n) if r_bar is None else np.asarray(r_bar, dtype=float)
+        out = compiled.error_zonotopes(packed, np.ascontiguousarray(lo), np.ascontiguousarray(hi), Elo, Ehi, rb)
+        if out is not None:
+            centers, Mc, rho = out
+            return centers, Mc, up_array(Ehi), rho
     SElo, SEhi = down_array(lo + Elo), up_array(hi + Ehi)
     # a few boxes: one-box calls (NumPy's per-operation cost dominates small batches)
     evaluate = "boxes" if k <= ONE_BOX_LIMIT else "batch"
@@ -209,6 +218,8 @@ def support_bounds_batch(Dlo, Dhi, centers, Mc, rE, rho):
     :func:`error_sets_batch` at the q interval directions ``[Dlo, Dhi]`` (rows):
     ``h(d) <= d̃ᵀc + Σ_l |d̃ᵀ Mc[:, l]| r_E,l + Σ_i |d̃_i| ρ_i + rad(d)ᵀ(|c| + |Mc| r_E + ρ)``
     with ``d̃`` the midpoint of the direction."""
+    if kernel.ENABLED:
+        return compiled.support_upper(Dlo, Dhi, centers, Mc, rE, rho)
     Dlo = np.asarray(Dlo, dtype=float)
     Dhi = np.asarray(Dhi, dtype=float)
     k, n = centers.shape
