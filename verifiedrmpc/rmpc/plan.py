@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..intervals import kernel
 from ..sets import rigor
 
 __all__ = ["PlanCheck", "nominal_enclosure", "check_plan", "interval_matvec_upper",
@@ -96,7 +97,12 @@ def check_plan(data, z_lo, z_hi, v, g_state, v_lo, v_hi, A_P, b_P):
     """
     v = np.asarray(v, dtype=float)
     N = v.shape[0] - 1
-    if getattr(data, "Pz_lo", None) is not None and data.Pz_lo.shape[0] == (N + 2) * data.n:
+    stacked = getattr(data, "Pz_lo", None) is not None and data.Pz_lo.shape[0] == (N + 2) * data.n
+    if stacked and kernel.ENABLED and np.array_equal(z_lo, z_hi):
+        from .compiled import check_plan_compiled
+        ok, worst, where = check_plan_compiled(data, z_lo, v, g_state, v_lo, v_hi, A_P, b_P)
+        return PlanCheck(ok=ok, min_slack=worst, worst=where)
+    if stacked:
         lo, hi = stacked_nominal_enclosure(data, z_lo, z_hi, v)
     else:
         lo, hi = nominal_enclosure(data.A_lo, data.A_hi, data.B_lo, data.B_hi, z_lo, z_hi, v)
