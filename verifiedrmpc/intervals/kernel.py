@@ -676,3 +676,45 @@ def mean_value_program(packed, lo, hi):
     if status != OK:
         return None
     return a.tolist(), b.tolist()
+
+
+@_jit
+def run_natural_rows(code, tlo, thi, outputs, lo, hi):
+    """:func:`run_natural` on every row of ``lo``, ``hi``: (status per row, out_lo, out_hi)."""
+    k = lo.shape[0]
+    p = outputs.shape[0]
+    status = np.empty(k, dtype=np.int64)
+    out_lo = np.empty((k, p))
+    out_hi = np.empty((k, p))
+    for s in range(k):
+        st, a, b = run_natural(code, tlo, thi, outputs, lo[s], hi[s])
+        status[s] = st
+        out_lo[s] = a
+        out_hi[s] = b
+    return status, out_lo, out_hi
+
+
+@_jit
+def run_mean_value_rows(code, n_fused, tmpl, outputs, plan, cover, terms, term_k, lo, hi):
+    """:func:`run_mean_value` on every row of ``lo``, ``hi``: (status per row, out_lo, out_hi)."""
+    k = lo.shape[0]
+    p = outputs.shape[0]
+    status = np.empty(k, dtype=np.int64)
+    out_lo = np.empty((k, p))
+    out_hi = np.empty((k, p))
+    for s in range(k):
+        st, a, b = run_mean_value(code, n_fused, tmpl, outputs, plan, cover, terms, term_k, lo[s], hi[s])
+        status[s] = st
+        out_lo[s] = a
+        out_hi[s] = b
+    return status, out_lo, out_hi
+
+
+def program_rows(packed, lo, hi):
+    """A packed program (natural or mean-value) on the rows of 2-D float arrays: ``(status,
+    out_lo, out_hi)``; rows whose status is not :data:`OK` must be run by the Python program."""
+    lo = np.ascontiguousarray(lo, dtype=float)
+    hi = np.ascontiguousarray(hi, dtype=float)
+    if len(packed) == 4:
+        return run_natural_rows(*packed, lo, hi)
+    return run_mean_value_rows(*packed, lo, hi)

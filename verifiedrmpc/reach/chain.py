@@ -20,7 +20,9 @@ from ..errors import ReachError
 from ..intervals.rounding import down, up
 from ..sets import Box
 from .boxes import as_box, box_intersect
-from .integrate import step_lists
+from . import compiled
+from .integrate import _substep_data, step_lists
+from .tolerances import REMAINDER_SHARE
 
 __all__ = ["ReachChain", "reach_chain", "chain_lists"]
 
@@ -73,11 +75,23 @@ def chain_lists(model, x_hat, N, omega=None, previous=None, z_form=False, Ulo=No
     x = [float(v) for v in x_hat]
     cur = ([down(a - eh) for a, eh in zip(x, Ehi)], [up(a - el) for a, el in zip(x, Elo)])
     sets, tubes = [], []
-    for j in range(N + 1):
-        if omega is not None:
-            cur = _intersect_or_fail(cur, omega, j, "the box of Ω ⊕ E")
-        if previous is not None and j + 1 < len(previous):
-            cur = _intersect_or_fail(cur, previous[j + 1], j, "the previous step's set of the same time")
+    start, intersected = 0, False
+    hs, h_hi, packed, factors = _substep_data(model, model.tau, 1)
+    if packed is not None and not z_form and N >= 0:
+        # compiled as far as one sub-step per period goes: the very doubles of the loop below
+        start, intersected, done, tubes = compiled.chain(packed, factors, h_hi, x, N, omega, previous, Elo, Ehi,
+                                                         Ulo, Uhi, REMAINDER_SHARE)
+        if start > N:
+            return [(list(lo), list(hi)) for lo, hi in done], [(list(lo), list(hi)) for lo, hi in tubes]
+        sets = [(list(lo), list(hi)) for lo, hi in done[:start]]
+        tubes = [(list(lo), list(hi)) for lo, hi in tubes]
+        cur = (list(done[start][0]), list(done[start][1]))
+    for j in range(start, N + 1):
+        if not (j == start and intersected):
+            if omega is not None:
+                cur = _intersect_or_fail(cur, omega, j, "the box of Ω ⊕ E")
+            if previous is not None and j + 1 < len(previous):
+                cur = _intersect_or_fail(cur, previous[j + 1], j, "the previous step's set of the same time")
         sets.append(cur)
         if j == N:
             break

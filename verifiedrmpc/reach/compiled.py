@@ -489,3 +489,87 @@ def support_upper(Dlo, Dhi, centers, Mc, rE, rho):
     return _support_upper(np.ascontiguousarray(Dlo, dtype=float), np.ascontiguousarray(Dhi, dtype=float),
                           np.ascontiguousarray(centers, dtype=float), np.ascontiguousarray(Mc, dtype=float),
                           np.ascontiguousarray(rE, dtype=float), np.ascontiguousarray(rho, dtype=float))
+
+
+# ------------------------------------------------------------------------------ the chain
+@_jit
+def _chain(F, P, Rc, x, N, omega_lo, omega_hi, prev_lo, prev_hi, n_prev, Elo, Ehi, Ulo, Uhi, h_hi, c_lo, c_hi,
+           share_limit):
+    """reach.chain.chain_lists (one sub-step per period, no z-form), as far as it gets:
+    ``(j, intersected, sets_lo, sets_hi, tubes_lo, tubes_hi)``.  Sets ``0 … j−1`` and tubes
+    ``0 … j−1`` are done (``j = N + 1``: all); row ``j`` holds set ``j`` after its intersections
+    (``intersected``: the Python chain goes on with its step) or before them (it goes on with
+    the intersections, which are empty)."""
+    n = x.shape[0]
+    sets_lo = np.empty((N + 2, n))
+    sets_hi = np.empty((N + 2, n))
+    tubes_lo = np.empty((N + 1, n))
+    tubes_hi = np.empty((N + 1, n))
+    lo = np.empty(n)
+    hi = np.empty(n)
+    for i in range(n):
+        lo[i] = _dn(x[i] - Ehi[i])
+        hi[i] = _up(x[i] - Elo[i])
+    use_omega = omega_lo.shape[0] == n
+    for j in range(N + 1):
+        sets_lo[j] = lo
+        sets_hi[j] = hi
+        for i in range(n):                                    # the intersections (box_intersect)
+            a = lo[i]
+            b = hi[i]
+            if use_omega:
+                if omega_lo[i] > a:
+                    a = omega_lo[i]
+                if omega_hi[i] < b:
+                    b = omega_hi[i]
+            if j + 1 < n_prev:
+                if prev_lo[j + 1, i] > a:
+                    a = prev_lo[j + 1, i]
+                if prev_hi[j + 1, i] < b:
+                    b = prev_hi[j + 1, i]
+            if a > b:
+                return j, False, sets_lo, sets_hi, tubes_lo, tubes_hi      # empty: Python raises
+            lo[i] = a
+            hi[i] = b
+        sets_lo[j] = lo
+        sets_hi[j] = hi
+        if j == N:
+            break
+        status, Blo, Bhi, nlo, nhi, share = _substep(F, P, Rc, lo, hi, Ulo, Uhi, h_hi, c_lo, c_hi)
+        if status != OK or share > share_limit:
+            return j, True, sets_lo, sets_hi, tubes_lo, tubes_hi          # sub-steps or a failure: Python
+        tubes_lo[j] = Blo
+        tubes_hi[j] = Bhi
+        lo = np.empty(n)
+        hi = np.empty(n)
+        for i in range(n):                                    # S ⊕ E ⊕ (−E)
+            lo[i] = _dn(_dn(nlo[i] + Elo[i]) - Ehi[i])
+            hi[i] = _up(_up(nhi[i] + Ehi[i]) - Elo[i])
+    return N + 1, True, sets_lo, sets_hi, tubes_lo, tubes_hi
+
+
+_EMPTY = np.empty(0)
+_EMPTY2 = np.empty((0, 0))
+
+
+def chain(packed, factors, h_hi, x, N, omega, previous, Elo, Ehi, Ulo, Uhi, share_limit):
+    """The compiled part of the chain (see :func:`_chain`): ``(j, intersected, sets, tubes)`` with
+    ``sets`` the ``(lo, hi)`` lists of rows ``0 … j`` (row ``j`` as :func:`_chain` says) and
+    ``tubes`` those of ``0 … j−1``."""
+    F, P, Rc = packed
+    olo, ohi = (_EMPTY, _EMPTY) if omega is None else (np.asarray(omega[0], dtype=float), np.asarray(omega[1], dtype=float))
+    if previous is None:
+        plo = phi = _EMPTY2
+        n_prev = 0
+    else:
+        plo = np.array([p[0] for p in previous], dtype=float)
+        phi = np.array([p[1] for p in previous], dtype=float)
+        n_prev = len(previous)
+    j, intersected, slo, shi, tlo, thi = _chain(F, P, Rc, np.asarray(x, dtype=float), N, olo, ohi, plo, phi, n_prev,
+                                                np.asarray(Elo, dtype=float), np.asarray(Ehi, dtype=float),
+                                                np.asarray(Ulo, dtype=float), np.asarray(Uhi, dtype=float),
+                                                h_hi, factors[0], factors[1], share_limit)
+    rows = min(j, N) + 1
+    a, b = slo[:rows].tolist(), shi[:rows].tolist()
+    c, d = tlo[:min(j, N)].tolist(), thi[:min(j, N)].tolist()
+    return j, intersected, list(zip(a, b)), list(zip(c, d))

@@ -332,15 +332,11 @@ def step_lists(model, Slo, Shi, Ulo=None, Uhi=None, h=None, z_form=True, want_tu
         Ulo, Uhi = model.U_lo, model.U_hi
     tau = model.tau if h is None else Fraction(h)
     for substeps in _substep_counts():
-        hs = tau / substeps
-        h_hi = fraction_enclosure(hs)[1]
+        hs, h_hi, packed, factors = _substep_data(model, tau, substeps)
         lo, hi = Slo, Shi
         tube = None
         ok = True
         z = None
-        packed = compiled.programs(model, hs)
-        if packed is not None:
-            factors = _remainder_factors(model, *fraction_enclosure(hs), t_from_zero=False)
         for _ in range(substeps):
             # the compiled sub-step gives the very doubles of the Python one (see .compiled)
             status = (compiled.substep(packed, lo, hi, Ulo, Uhi, h_hi, *factors) if packed is not None
@@ -374,6 +370,21 @@ def step_lists(model, Slo, Shi, Ulo=None, Uhi=None, h=None, z_form=True, want_tu
             return lo, hi, tube[0], tube[1], substeps, z
     raise ReachError(f"validated step: no a-priori enclosure for box {Slo}..{Shi} under U = {Ulo}..{Uhi} "
                      f"within {MAX_SUBSTEPS} sub-steps of tau = {tau}")
+
+
+def _substep_data(model, tau, substeps):
+    """``(h, h_hi, packed programs, remainder factors)`` of a sub-step ``h = tau / substeps``
+    (cached per plant: exact rational work kept out of the hot path)."""
+    cache = model.__dict__.setdefault("_substep_data", {})
+    key = (tau, substeps)
+    out = cache.get(key)
+    if out is None or out[2] is not compiled.programs(model, out[0]):
+        hs = tau / substeps
+        h_lo, h_hi = fraction_enclosure(hs)
+        packed = compiled.programs(model, hs)
+        out = (hs, h_hi, packed, _remainder_factors(model, h_lo, h_hi, t_from_zero=False))
+        cache[key] = out
+    return out
 
 
 def _substep_counts():

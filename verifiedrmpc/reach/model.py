@@ -24,7 +24,7 @@ import numpy as np
 import sympy
 
 from ..errors import DimensionError, IntervalError, ReachError
-from ..intervals import interval_function
+from ..intervals import interval_function, kernel
 from ..intervals.evaluator import BACKENDS
 from .tolerances import MAX_COEFFICIENT_OPS, TAYLOR_ORDER
 
@@ -54,10 +54,29 @@ class Evaluator:
             self.natural = lambda lo, hi: self.fn.reference_box(list(lo), list(hi), form="natural")
 
     def boxes(self, lo, hi, form="both"):
-        """The same as :meth:`batch` by one-box calls: faster than NumPy for a few boxes."""
+        """The same as :meth:`batch` by one-box programs: faster than NumPy for a few boxes (one
+        call of the compiled program for all of them when there is one)."""
+        prog = self._one_box_program(form)
+        if prog is not None and prog.kernel is not None:
+            status, a, b = kernel.program_rows(prog.kernel, lo, hi)
+            for s in np.flatnonzero(status != kernel.OK):      # what the compiled program hands over
+                a[s], b[s] = prog.run(lo[s].tolist(), hi[s].tolist())
+            return a, b
         f = self.both if form == "both" else self.natural
         out = [f(l, h) for l, h in zip(lo.tolist(), hi.tolist())]
         return np.array([o[0] for o in out]), np.array([o[1] for o in out])
+
+    def _one_box_program(self, form):
+        """The one-box program behind ``both`` / ``natural`` (fast backend), or None."""
+        if self.backend != "fast":
+            return None
+        fn = self.fn
+        if form != "both":
+            return fn._box
+        mv = fn._mv_box
+        if mv is None:
+            mv = fn._mean_value_box()
+        return fn._box if mv is None else mv
 
     def batch(self, lo, hi, form="both"):
         """Natural ∩ mean-value (or ``form="natural"``) on a batch of boxes; arrays ``(k, size)``."""
