@@ -129,3 +129,21 @@ def test_the_kernel_can_be_switched_off():
     env = dict(os.environ, VERIFIEDRMPC_KERNEL="0")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
     assert out.stdout.split() == ["False", "True"]
+
+
+def test_the_compiled_constants_are_those_of_the_python_code():
+    """Numba freezes globals: the compiled modules write their constants out and compare them."""
+    from verifiedrmpc.reach import compiled
+    assert kernel.CONSTANTS_MATCH and compiled.TOLERANCES_MATCH
+
+
+def test_the_bit_pattern_steps_are_nextafter():
+    """kernel._up / _dn on 20,000 doubles of every magnitude, signed zeros, subnormals, ±inf, NaN."""
+    rng = np.random.default_rng(9)
+    xs = list(rng.normal(size=20000) * 10.0 ** rng.integers(-320, 308, 20000))
+    xs += [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, -2.2250738585072014e-308, 1.0, -1.0,
+           1.7976931348623157e308, -1.7976931348623157e308, math.inf, -math.inf]
+    for x in xs:
+        assert repr(kernel._up(x)) == repr(math.nextafter(x, math.inf)), x
+        assert repr(kernel._dn(x)) == repr(math.nextafter(x, -math.inf)), x
+    assert math.isnan(kernel._up(math.nan)) and math.isnan(kernel._dn(math.nan))

@@ -1,178 +1,44 @@
-"""One validated sub-step of :mod:`.integrate`, compiled (Numba): a-priori box and Taylor endpoint.
+"""The reach layer's compiled paths (Numba): the validated sub-step, the chain, Ẽ and support values.
 
-:func:`substep` is :func:`.integrate.apriori_enclosure` followed by the Taylor endpoint of
-``_endpoint`` (plants without a disturbance ``D``), transcribed statement for statement on
-NumPy arrays and run through the compiled programs of :mod:`verifiedrmpc.intervals.kernel`:
-the same operations in the same order, so the same doubles (the test-suite checks the end box,
-the a-priori box and the remainder share bit for bit against the Python step).  Whenever the
-Python step would do anything but return (an evaluation that may leave its domain, a program
-that is not compiled, disjoint Taylor and a-priori boxes), :func:`substep` says so and the
-caller runs the Python step, which then does exactly what it always does.
+* :func:`substep` is :func:`.integrate.apriori_enclosure` followed by the Taylor endpoint of
+  ``_endpoint`` (plants without a disturbance ``D``), and :func:`chain` the loop of
+  :func:`.chain.chain_lists` around it, transcribed statement for statement on NumPy arrays and
+  run through the compiled programs of :mod:`verifiedrmpc.intervals.kernel`: the same
+  operations in the same order, so the same doubles (the test-suite checks end boxes, a-priori
+  boxes, remainder shares and whole chains bit for bit against the Python step).  Whenever the
+  Python step would do anything but return (an evaluation that may leave its domain, a program
+  that is not compiled, disjoint boxes, a sub-step), the compiled code says so and the caller
+  runs the Python code from there, which then does exactly what it always does.
+* :func:`error_zonotopes` gives, per box, the ``M_c`` and residual box of
+  :func:`.error_sets.error_set_lists` (the same doubles) as the zonotope of
+  :func:`.error_sets.error_sets_batch`; :func:`support_upper` bounds their support values.
+
+The compiled functions themselves live in :mod:`verifiedrmpc.intervals.kernel` (one source
+file, see there); this module packs the programs and arrays they take.
 """
-
-import math
 
 import numpy as np
 
 from ..intervals import kernel
-from ..intervals.kernel import FALLBACK, OK, _dn, _up, run_mean_value, run_natural
-from .tolerances import INFLATION_ABS_REL, INFLATION_REL, PICARD_ITERATIONS, PICARD_TIGHTEN
+from ..intervals.kernel import (FALLBACK, NO_APRIORI, OK, _chain, _error_zonotopes, _substep,  # noqa: F401
+                                _support_upper)
+from . import tolerances
 
-__all__ = ["NO_APRIORI", "substep", "programs"]
+__all__ = ["NO_APRIORI", "OK", "FALLBACK", "TOLERANCES_MATCH", "programs", "substep", "chain", "error_programs",
+           "error_zonotopes", "support_upper"]
 
-#: Status of :func:`substep`: no a-priori enclosure in ``PICARD_ITERATIONS`` inflations.
-NO_APRIORI = 2
-_TINY = 5e-324
-_INF = math.inf
-
-_jit = kernel._jit
-
-
-@_jit
-def _natural(F, lo, hi):
-    return run_natural(F[0], F[1], F[2], F[3], lo, hi)
-
-
-@_jit
-def _both(P, lo, hi):
-    return run_mean_value(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], lo, hi)
-
-
-@_jit
-def _cat(a, b):
-    out = np.empty(a.shape[0] + b.shape[0])
-    out[:a.shape[0]] = a
-    out[a.shape[0]:] = b
-    return out
-
-
-@_jit
-def _scaled_sum(Slo, Shi, h_hi, flo, fhi):
-    """``S + box_scale_time(h_hi, f)`` (reach.boxes), outward."""
-    n = Slo.shape[0]
-    lo = np.empty(n)
-    hi = np.empty(n)
-    for i in range(n):
-        d = _dn(h_hi * flo[i])
-        t = 0.0 if not d < 0.0 else d              # min(0.0, d)
-        lo[i] = _dn(Slo[i] + t)
-        d = _up(h_hi * fhi[i])
-        t = 0.0 if not d > 0.0 else d              # max(0.0, d)
-        hi[i] = _up(Shi[i] + t)
-    return lo, hi
-
-
-@_jit
-def _apriori(F, Slo, Shi, Ulo, Uhi, h_hi):
-    """integrate.apriori_enclosure: (status, Nlo, Nhi)."""
-    n = Slo.shape[0]
-    status, flo, fhi = _natural(F, _cat(Slo, Ulo), _cat(Shi, Uhi))
-    if status != OK:
-        return FALLBACK, Slo, Shi
-    Blo, Bhi = _scaled_sum(Slo, Shi, h_hi, flo, fhi)
-    for _ in range(PICARD_ITERATIONS):
-        for i in range(n):                          # box_inflate with the absolute part
-            a = Blo[i]
-            b = Bhi[i]
-            m = abs(a)
-            if abs(b) > m:
-                m = abs(b)
-            e = INFLATION_ABS_REL * m + _TINY
-            d = INFLATION_REL * (b - a) + e
-            Blo[i] = _dn(a - d)
-            Bhi[i] = _up(b + d)
-        status, flo, fhi = _natural(F, _cat(Blo, Ulo), _cat(Bhi, Uhi))
-        if status != OK:
-            return FALLBACK, Slo, Shi
-        for i in range(flo.shape[0]):
-            if not (math.isfinite(flo[i]) and math.isfinite(fhi[i])):
-                return NO_APRIORI, Slo, Shi
-        Nlo, Nhi = _scaled_sum(Slo, Shi, h_hi, flo, fhi)
-        inside = True
-        for i in range(n):
-            if not (Blo[i] <= Nlo[i] and Bhi[i] >= Nhi[i]):
-                inside = False
-        if inside:
-            for _ in range(PICARD_TIGHTEN):
-                status, flo, fhi = _natural(F, _cat(Nlo, Ulo), _cat(Nhi, Uhi))
-                if status != OK:
-                    return FALLBACK, Slo, Shi
-                Tlo, Thi = _scaled_sum(Slo, Shi, h_hi, flo, fhi)
-                empty = False
-                for i in range(n):                  # box_intersect(N, T)
-                    if Tlo[i] > Nlo[i]:
-                        Tlo[i] = Tlo[i]
-                    else:
-                        Tlo[i] = Nlo[i]
-                    if Thi[i] < Nhi[i]:
-                        Thi[i] = Thi[i]
-                    else:
-                        Thi[i] = Nhi[i]
-                    if Tlo[i] > Thi[i]:
-                        empty = True
-                if empty:
-                    break
-                Nlo = Tlo
-                Nhi = Thi
-            return OK, Nlo, Nhi
-        for i in range(n):                          # box_hull(B, N)
-            if Nlo[i] < Blo[i]:
-                Blo[i] = Nlo[i]
-            if Nhi[i] > Bhi[i]:
-                Bhi[i] = Nhi[i]
-    return NO_APRIORI, Slo, Shi
-
-
-@_jit
-def _substep(F, P, Rc, Slo, Shi, Ulo, Uhi, h_hi, c_lo, c_hi):
-    status, Blo, Bhi = _apriori(F, Slo, Shi, Ulo, Uhi, h_hi)
-    n = Slo.shape[0]
-    if status != OK:
-        return status, Blo, Bhi, Slo, Shi, 0.0
-    SU_lo = _cat(Slo, Ulo)
-    SU_hi = _cat(Shi, Uhi)
-    status, plo, phi = _both(P, SU_lo, SU_hi)
-    if status != OK:
-        return FALLBACK, Blo, Bhi, Slo, Shi, 0.0
-    status, rlo, rhi = _natural(Rc, _cat(Blo, Ulo), _cat(Bhi, Uhi))
-    if status != OK:
-        return FALLBACK, Blo, Bhi, Slo, Shi, 0.0
-    lo = np.empty(n)
-    hi = np.empty(n)
-    share = 0.0
-    first = True
-    for i in range(n):
-        a = rlo[i]                                   # integrate._imul_pos(c_lo, c_hi, a, b)
-        b = rhi[i]
-        ra = _dn(c_lo * a) if a >= 0 else _dn(c_hi * a)
-        rb = _up(c_hi * b) if b >= 0 else _up(c_lo * b)
-        x = _dn(plo[i] + ra)          # box_add
-        y = _up(phi[i] + rb)
-        if Blo[i] > x:                               # box_intersect(., B): max(x, Blo)
-            x = Blo[i]
-        if Bhi[i] < y:
-            y = Bhi[i]
-        if x > y:
-            return FALLBACK, Blo, Bhi, Slo, Shi, 0.0
-        lo[i] = x
-        hi[i] = y
-        den = y - x                                  # max(d - c, 1e-3 (bh - bl), _TINY)
-        t = 1e-3 * (Bhi[i] - Blo[i])
-        if t > den:
-            den = t
-        if _TINY > den:
-            den = _TINY
-        s = (rb - ra) / den
-        if first or s > share:
-            share = s
-            first = False
-    return OK, Blo, Bhi, lo, hi, share
+#: The a-priori search's tolerances as compiled (written out in the kernel: Numba freezes the
+#: globals of a cached function) equal those of :mod:`.tolerances`; else nothing is compiled.
+TOLERANCES_MATCH = (kernel.INFLATION_REL == tolerances.INFLATION_REL
+                    and kernel.INFLATION_ABS_REL == tolerances.INFLATION_ABS_REL
+                    and kernel.PICARD_ITERATIONS == tolerances.PICARD_ITERATIONS
+                    and kernel.PICARD_TIGHTEN == tolerances.PICARD_TIGHTEN)
 
 
 def programs(model, h):
     """The packed programs of ``F``, ``P(., ., h)`` and the remainder coefficient, or None (a
     plant with a disturbance, the reference backend, a program that is not compiled)."""
-    if model.D_lo is not None:             # checked on every call: the compiled step has no D term
+    if model.D_lo is not None or not TOLERANCES_MATCH:     # checked on every call: no D term compiled
         return None
     cache = model.__dict__.setdefault("_compiled_programs", {})
     if h not in cache:
@@ -205,180 +71,6 @@ def substep(packed, Slo, Shi, Ulo, Uhi, h_hi, c_lo, c_hi):
 
 
 # ------------------------------------------------------------------------- error sets Ẽ(S)
-@_jit
-def _imul(al, ah, bl, bh):
-    """reach.boxes.imul: (lo, hi, ok); ok False where a product is NaN (0 * inf)."""
-    p1 = al * bl
-    p2 = al * bh
-    p3 = ah * bl
-    p4 = ah * bh
-    if p1 != p1 or p2 != p2 or p3 != p3 or p4 != p4:
-        return 0.0, 0.0, False
-    lo = p1
-    if p2 < lo:
-        lo = p2
-    if p3 < lo:
-        lo = p3
-    if p4 < lo:
-        lo = p4
-    hi = p1
-    if p2 > hi:
-        hi = p2
-    if p3 > hi:
-        hi = p3
-    if p4 > hi:
-        hi = p4
-    return _dn(lo), _up(hi), True
-
-
-@_jit
-def _linear_term(Mlo, Mhi, Mc, Elo, Ehi, n):
-    """error_sets._linear_term with an offset: ``Σ_j (M_ij − Mc_ij) E_j`` per row."""
-    out_lo = np.empty(n)
-    out_hi = np.empty(n)
-    for i in range(n):
-        lo = 0.0
-        hi = 0.0
-        for j in range(n):
-            o = Mc[i * n + j]
-            a = _dn(Mlo[i * n + j] - o)
-            b = _up(Mhi[i * n + j] - o)
-            if a == 0.0 and b == 0.0:
-                continue
-            p, q, ok = _imul(a, b, Elo[j], Ehi[j])
-            if not ok:
-                return False, out_lo, out_hi
-            lo = _dn(lo + p)
-            hi = _up(hi + q)
-        out_lo[i] = lo
-        out_hi[i] = hi
-    return True, out_lo, out_hi
-
-
-@_jit
-def _isqr(al, ah):
-    """reach.boxes.isqr."""
-    if al >= 0:
-        d = _dn(al * al)
-        return (d if not 0.0 > d else 0.0), _up(ah * ah)
-    if ah <= 0:
-        d = _dn(ah * ah)
-        return (d if not 0.0 > d else 0.0), _up(al * al)
-    m = -al
-    if ah > m:
-        m = ah
-    return 0.0, _up(m * m)
-
-
-@_jit
-def _quadratic_term(Hlo, Hhi, Elo, Ehi, n):
-    """error_sets._quadratic_term: ``½ eᵀ H_i e`` per row."""
-    out_lo = np.empty(n)
-    out_hi = np.empty(n)
-    sq_lo = np.empty(n)
-    sq_hi = np.empty(n)
-    for j in range(n):
-        sq_lo[j], sq_hi[j] = _isqr(Elo[j], Ehi[j])
-    for i in range(n):
-        lo = 0.0
-        hi = 0.0
-        base = i * n * n
-        for j in range(n):
-            a = Hlo[base + j * n + j]
-            b = Hhi[base + j * n + j]
-            if not (a == 0.0 and b == 0.0):
-                p, q, ok = _imul(a, b, sq_lo[j], sq_hi[j])
-                if not ok:
-                    return False, out_lo, out_hi
-                lo = _dn(lo + _dn(0.5 * p))
-                hi = _up(hi + _up(0.5 * q))
-            for l in range(j + 1, n):
-                a = Hlo[base + j * n + l]
-                b = Hhi[base + j * n + l]
-                if a == 0.0 and b == 0.0:
-                    continue
-                el, eh, ok = _imul(Elo[j], Ehi[j], Elo[l], Ehi[l])
-                if not ok:
-                    return False, out_lo, out_hi
-                p, q, ok = _imul(a, b, el, eh)
-                if not ok:
-                    return False, out_lo, out_hi
-                lo = _dn(lo + p)
-                hi = _up(hi + q)
-        out_lo[i] = lo
-        out_hi[i] = hi
-    return True, out_lo, out_hi
-
-
-@_jit
-def _error_residual(Mp, Hp, Slo, Shi, Elo, Ehi):
-    """The ``M_c`` and residual box of error_sets.error_set_lists (without r̄): (status, Mc, lo, hi)."""
-    n = Slo.shape[0]
-    SElo = np.empty(n)
-    SEhi = np.empty(n)
-    for i in range(n):
-        SElo[i] = _dn(Slo[i] + Elo[i])
-        SEhi[i] = _up(Shi[i] + Ehi[i])
-    status, mslo, mshi = _both(Mp, Slo, Shi)
-    Mc = np.empty(n * n)
-    if status != OK:
-        return FALLBACK, Mc, Slo, Shi
-    status, mselo, msehi = _both(Mp, SElo, SEhi)
-    if status != OK:
-        return FALLBACK, Mc, Slo, Shi
-    status, hlo, hhi = _both(Hp, SElo, SEhi)
-    if status != OK:
-        return FALLBACK, Mc, Slo, Shi
-    ok, qlo, qhi = _quadratic_term(hlo, hhi, Elo, Ehi, n)
-    if not ok:
-        return FALLBACK, Mc, Slo, Shi
-    for t in range(n * n):
-        Mc[t] = mslo[t] + 0.5 * (mshi[t] - mslo[t])
-    ok, tlo, thi = _linear_term(mslo, mshi, Mc, Elo, Ehi, n)
-    if not ok:
-        return FALLBACK, Mc, Slo, Shi
-    ok, vlo, vhi = _linear_term(mselo, msehi, Mc, Elo, Ehi, n)
-    if not ok:
-        return FALLBACK, Mc, Slo, Shi
-    rlo = np.empty(n)
-    rhi = np.empty(n)
-    empty = False
-    for i in range(n):
-        a = _dn(tlo[i] + qlo[i])       # box_add(linear, quad)
-        b = _up(thi[i] + qhi[i])
-        tlo[i] = a
-        thi[i] = b
-        rlo[i] = a if not vlo[i] > a else vlo[i]      # box_intersect(taylor, mean value)
-        rhi[i] = b if not vhi[i] < b else vhi[i]
-        if rlo[i] > rhi[i]:
-            empty = True
-    if empty:
-        return OK, Mc, tlo, thi
-    return OK, Mc, rlo, rhi
-
-
-@_jit
-def _error_zonotopes(Mp, Hp, lo, hi, Elo, Ehi, rb):
-    k, n = lo.shape
-    centers = np.empty((k, n))
-    Mc = np.empty((k, n, n))
-    rho = np.empty((k, n))
-    for s in range(k):
-        status, mc, rlo, rhi = _error_residual(Mp, Hp, lo[s], hi[s], Elo, Ehi)
-        if status != OK:
-            return FALLBACK, centers, Mc, rho
-        for i in range(n):
-            a = _dn(rlo[i] - rb[i])
-            b = _up(rhi[i] + rb[i])
-            mid = a + 0.5 * (b - a)
-            d = b - mid
-            if mid - a > d:
-                d = mid - a
-            centers[s, i] = mid
-            rho[s, i] = _up(d)
-            for j in range(n):
-                Mc[s, i, j] = mc[i * n + j]
-    return OK, centers, Mc, rho
 
 
 def error_programs(model):
@@ -406,81 +98,6 @@ def error_zonotopes(packed, lo, hi, Elo, Ehi, r_bar):
     return None if status != OK else (centers, Mc, rho)
 
 
-# ------------------------------------------------------------------------ support values
-_U = 2.0 ** -53
-
-
-@_jit
-def _support_upper(Dlo, Dhi, centers, Mc, rE, rho):
-    q, n = Dlo.shape
-    k = centers.shape[0]
-    out = np.empty((q, k))
-    Dm = np.empty(n)
-    Dr = np.empty(n)
-    bound = np.empty((k, n))
-    c_n = 2.0 * (n + 2) * _U                            # the dot-product bound of sets.rigor
-    slack = (n + 1) * _TINY
-    for s in range(k):                                   # |c| + |Mc| r_E + ρ, rounded up
-        for i in range(n):
-            t = 0.0
-            for l in range(n):
-                t = _up(t + _up(abs(Mc[s, i, l]) * rE[l]))
-            bound[s, i] = _up(_up(abs(centers[s, i]) + t) + rho[s, i])
-    for p in range(q):
-        wide = False
-        for i in range(n):
-            m = Dlo[p, i] + 0.5 * (Dhi[p, i] - Dlo[p, i])
-            r = Dhi[p, i] - m
-            if m - Dlo[p, i] > r:
-                r = m - Dlo[p, i]
-            Dm[i] = m
-            if r != 0.0:                                 # r = 0 only for Dlo = m = Dhi exactly
-                Dr[i] = _up(r)
-                wide = True
-            else:
-                Dr[i] = 0.0
-        for s in range(k):
-            # each bound: computed sum + up(c_n Σ|terms|) + (n + 1) 2^-1074, rounded up
-            sc = 0.0
-            ac = 0.0
-            sr = 0.0
-            ar = 0.0
-            sw = 0.0
-            aw = 0.0
-            for i in range(n):
-                t = Dm[i] * centers[s, i]
-                sc += t
-                ac += abs(t)
-                t = abs(Dm[i]) * rho[s, i]
-                sr += t
-                ar += t
-                if wide:
-                    t = Dr[i] * bound[s, i]
-                    sw += t
-                    aw += t
-            sg = 0.0
-            ag = 0.0
-            for l in range(n):
-                sl = 0.0
-                al = 0.0
-                for i in range(n):
-                    t = Dm[i] * Mc[s, i, l]
-                    sl += t
-                    al += abs(t)
-                mag = _up(abs(sl) + _up(_up(c_n * al) + slack))
-                t = mag * rE[l]
-                sg += t
-                ag += t
-            total = 0.0
-            for v, a in ((sc, ac), (sg, ag), (sr, ar), (sw, aw)):
-                b = _up(v + _up(_up(c_n * a) + slack))
-                total = _up(total + b)
-            if not math.isfinite(total):
-                total = _INF
-            out[p, s] = total
-    return out
-
-
 def support_upper(Dlo, Dhi, centers, Mc, rE, rho):
     """Upper bounds ``(q, k)`` of the supports of the zonotopes ``centers_s + Mc_s diag(rE) ξ +
     diag(rho_s) η`` (``|ξ|, |η| <= 1``) at the interval directions ``[Dlo, Dhi]``:
@@ -489,63 +106,6 @@ def support_upper(Dlo, Dhi, centers, Mc, rE, rho):
     return _support_upper(np.ascontiguousarray(Dlo, dtype=float), np.ascontiguousarray(Dhi, dtype=float),
                           np.ascontiguousarray(centers, dtype=float), np.ascontiguousarray(Mc, dtype=float),
                           np.ascontiguousarray(rE, dtype=float), np.ascontiguousarray(rho, dtype=float))
-
-
-# ------------------------------------------------------------------------------ the chain
-@_jit
-def _chain(F, P, Rc, x, N, omega_lo, omega_hi, prev_lo, prev_hi, n_prev, Elo, Ehi, Ulo, Uhi, h_hi, c_lo, c_hi,
-           share_limit):
-    """reach.chain.chain_lists (one sub-step per period, no z-form), as far as it gets:
-    ``(j, intersected, sets_lo, sets_hi, tubes_lo, tubes_hi)``.  Sets ``0 … j−1`` and tubes
-    ``0 … j−1`` are done (``j = N + 1``: all); row ``j`` holds set ``j`` after its intersections
-    (``intersected``: the Python chain goes on with its step) or before them (it goes on with
-    the intersections, which are empty)."""
-    n = x.shape[0]
-    sets_lo = np.empty((N + 2, n))
-    sets_hi = np.empty((N + 2, n))
-    tubes_lo = np.empty((N + 1, n))
-    tubes_hi = np.empty((N + 1, n))
-    lo = np.empty(n)
-    hi = np.empty(n)
-    for i in range(n):
-        lo[i] = _dn(x[i] - Ehi[i])
-        hi[i] = _up(x[i] - Elo[i])
-    use_omega = omega_lo.shape[0] == n
-    for j in range(N + 1):
-        sets_lo[j] = lo
-        sets_hi[j] = hi
-        for i in range(n):                                    # the intersections (box_intersect)
-            a = lo[i]
-            b = hi[i]
-            if use_omega:
-                if omega_lo[i] > a:
-                    a = omega_lo[i]
-                if omega_hi[i] < b:
-                    b = omega_hi[i]
-            if j + 1 < n_prev:
-                if prev_lo[j + 1, i] > a:
-                    a = prev_lo[j + 1, i]
-                if prev_hi[j + 1, i] < b:
-                    b = prev_hi[j + 1, i]
-            if a > b:
-                return j, False, sets_lo, sets_hi, tubes_lo, tubes_hi      # empty: Python raises
-            lo[i] = a
-            hi[i] = b
-        sets_lo[j] = lo
-        sets_hi[j] = hi
-        if j == N:
-            break
-        status, Blo, Bhi, nlo, nhi, share = _substep(F, P, Rc, lo, hi, Ulo, Uhi, h_hi, c_lo, c_hi)
-        if status != OK or share > share_limit:
-            return j, True, sets_lo, sets_hi, tubes_lo, tubes_hi          # sub-steps or a failure: Python
-        tubes_lo[j] = Blo
-        tubes_hi[j] = Bhi
-        lo = np.empty(n)
-        hi = np.empty(n)
-        for i in range(n):                                    # S ⊕ E ⊕ (−E)
-            lo[i] = _dn(_dn(nlo[i] + Elo[i]) - Ehi[i])
-            hi[i] = _up(_up(nhi[i] + Ehi[i]) - Elo[i])
-    return N + 1, True, sets_lo, sets_hi, tubes_lo, tubes_hi
 
 
 _EMPTY = np.empty(0)
