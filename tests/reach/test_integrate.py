@@ -104,10 +104,12 @@ def test_chain_mpmath_matches_fast(get_model):
         assert np.allclose(sa.upper, sb.upper, atol=1e-9 * (1 + width.max()))
 
 
-def test_remembered_steps_give_the_chain_bit_for_bit(get_model):
+def test_remembered_steps_give_the_chain_bit_for_bit(get_model, monkeypatch):
     """The chain's step cache returns exactly what a fresh validated step computes, and a caller
-    that changes the lists it got back cannot change what the cache holds."""
+    that changes the lists it got back cannot change what the cache holds.  (The cache serves
+    the Python loop of the chain: the compiled chain, off here, does not need it.)"""
     from verifiedrmpc.reach import chain as chain_mod
+    monkeypatch.setattr(integ.compiled, "programs", lambda model, h: None)
     model = get_model("manipulator")
     omega = ([-0.15, -0.22, -0.73, -1.7], [0.15, 0.22, 0.73, 1.7])
     model.__dict__.pop("_chain_step_cache", None)

@@ -104,3 +104,32 @@ def test_a_hair_of_violation_is_refused(path, monkeypatch):
         g[2, 1] = np.nextafter(g[2, 1], -np.inf)
     chk = check_plan(DATA, z, z, v, g, v_lo, v_hi, A_P, b_P)
     assert not chk.ok and chk.worst == ("state", 2, 1)
+
+
+@pytest.mark.parametrize("path", ["compiled", "numpy"])
+def test_a_plan_or_data_that_is_not_real_is_refused(path, monkeypatch):
+    """NaN or inf where a zero coefficient would skip it (an input with a zero column of B, not in
+    the terminal rows), and a NaN bound: never ok (found by review)."""
+    if path == "numpy":
+        monkeypatch.setattr(kernel, "ENABLED", False)
+    elif not kernel.ENABLED:
+        pytest.skip("Numba is not available")
+    n2 = 2
+    A2 = sympy.Matrix([[1, sympy.Rational(1, 10)], [0, 1]])
+    B2 = sympy.Matrix([[sympy.Rational(1, 200), 0], [sympy.Rational(1, 10), 0]])
+    data = tightening_data(A2, B2, np.array([[-3.0, -2.0], [0.0, 0.0]]), n2)
+    z = np.array([0.1, -0.2])
+    g = np.full((n2 + 1, 4), 10.0)
+    v_lo, v_hi = np.full((n2, 2), -1.0), np.full((n2, 2), 1.0)
+    A_P = np.hstack([np.vstack([np.eye(2), -np.eye(2)]), np.zeros((4, 2))])
+    b_P = np.full(4, 10.0)
+    assert check_plan(data, z, z, np.zeros((n2 + 1, 2)), g, v_lo, v_hi, A_P, b_P).ok
+    for bad in (np.nan, np.inf, -np.inf):
+        v = np.zeros((n2 + 1, 2))
+        v[n2, 1] = bad
+        assert not check_plan(data, z, z, v, g, v_lo, v_hi, A_P, b_P).ok
+    for name in ("v_lo", "v_hi", "g", "b_P"):
+        args = {"v_lo": v_lo.copy(), "v_hi": v_hi.copy(), "g": g.copy(), "b_P": b_P.copy()}
+        args[name].flat[0] = np.nan
+        assert not check_plan(data, z, z, np.zeros((n2 + 1, 2)), args["g"], args["v_lo"], args["v_hi"], A_P,
+                              args["b_P"]).ok, name

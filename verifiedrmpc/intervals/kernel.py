@@ -1223,6 +1223,14 @@ def _check_plan(Pz_lo, Pz_hi, Pv_lo, Pv_hi, n, z, v, g_state, v_lo, v_hi, A_P, b
     steps, m = v.shape
     N = steps - 1
     vv = v.copy().reshape(-1)
+    # a plan and a state that are not real vectors prove nothing (a zero coefficient would skip
+    # a NaN or an infinity below, so they are refused here)
+    for i in range(vv.shape[0]):
+        if not math.isfinite(vv[i]):
+            return False, -_INF, 3, 0, 0
+    for i in range(z.shape[0]):
+        if not math.isfinite(z[i]):
+            return False, -_INF, 3, 0, 0
     rows = (N + 2) * n
     lo = np.empty(rows)
     hi = np.empty(rows)
@@ -1244,16 +1252,20 @@ def _check_plan(Pz_lo, Pz_hi, Pv_lo, Pv_hi, n, z, v, g_state, v_lo, v_hi, A_P, b
             s = _dn(g_state[j, i] - ub)
             if not s >= 0.0:
                 good = False
+            if s != s:
+                s = -_INF
             if s < worst or (j == 0 and i == 0):
                 worst, kind, w0, w1 = s, 0, j, i
     for j in range(N):                                   # input rows
         for i in range(m):
             s = _dn(v_hi[j, i] - v[j, i])
             t = _dn(v[j, i] - v_lo[j, i])
-            if t < s:
-                s = t
-            if not s >= 0.0:
+            if not (s >= 0.0 and t >= 0.0):              # (a NaN bound fails here)
                 good = False
+            if t < s or t != t:
+                s = t
+            if s != s:
+                s = -_INF
             if s < worst:
                 worst, kind, w0, w1 = s, 1, j, i
     plo = np.empty(n + m)                                # terminal rows on (z_{N+1}, v_N)
@@ -1271,6 +1283,8 @@ def _check_plan(Pz_lo, Pz_hi, Pv_lo, Pv_hi, n, z, v, g_state, v_lo, v_hi, A_P, b
         s = _dn(b_P[r] - b)
         if not s >= 0.0:
             good = False
+        if s != s:
+            s = -_INF
         if s < worst:
             worst, kind, w0, w1 = s, 2, r, 0
     return good, worst, kind, w0, w1
