@@ -18,7 +18,7 @@ __all__ = ["build_certificate", "provenance", "verdict_of", "load_schema", "SET_
 
 SET_KEYS = ("X", "U", "E", "D", "W", "W_sound", "Z", "X0", "E_tilde_max", "W_hat_max", "V_inner_global",
             "Y", "C_p", "P_f", "intersample_tube")
-_PACKAGES = ("numpy", "scipy", "sympy", "mpmath", "highspy", "daqp", "clarabel", "cvxpy")
+_PACKAGES = ("numpy", "scipy", "sympy", "mpmath", "highspy", "daqp", "clarabel", "cvxpy", "numba")
 
 
 def load_schema():
@@ -35,11 +35,14 @@ def _version(name):
 
 
 def provenance(plant, backend, seed, argv=None):
-    """Versions, the plant text's SHA-256, backend, seed, command line and date."""
+    """Versions, the plant text's SHA-256, backend, seed, command line and date, and whether the
+    compiled (Numba) paths ran."""
     from verifiedrmpc import __version__
+    from verifiedrmpc.intervals import kernel
     from verifiedrmpc.rmpc.qp import DEFAULT_QP_SOLVER
     versions = {name: _version(name) for name in _PACKAGES}
     return {"verifiedrmpc": __version__, "python": platform.python_version(), "versions": versions,
+            "compiled": bool(kernel.ENABLED),
             "lp_solver": f"HiGHS (highspy {versions['highspy']})",
             "qp_solver": f"{DEFAULT_QP_SOLVER} {versions.get(DEFAULT_QP_SOLVER)}",
             "plant_source": plant.source, "plant_sha256": hashlib.sha256(plant.text.encode("utf-8")).hexdigest(),
