@@ -13,18 +13,23 @@ from .test_integrate import DISTURBED, ESCAPE
 pytestmark = pytest.mark.skipif(not kernel.ENABLED, reason="Numba is not available or VERIFIEDRMPC_KERNEL=0")
 
 
-def _both_ways(model, S, monkeypatch, **kw):
-    """step_lists with the compiled sub-step and without it (results or the error's text)."""
+def _with_and_without(call, monkeypatch):
+    """``call()`` with the compiled paths and without them (results or the error's text)."""
     out = []
     for use in (True, False):
         with monkeypatch.context() as m:
             if not use:
                 m.setattr(compiled, "programs", lambda model, h: None)
             try:
-                out.append(integrate.step_lists(model, *S, **kw))
+                out.append(call())
             except (ReachError, DomainError) as exc:
                 out.append(f"{type(exc).__name__}: {exc}")
     return out
+
+
+def _both_ways(model, S, monkeypatch, **kw):
+    """step_lists with the compiled sub-step and without it."""
+    return _with_and_without(lambda: integrate.step_lists(model, *S, **kw), monkeypatch)
 
 
 @pytest.mark.parametrize("name", ["manipulator", "coupled-oscillators", "example2d"])
@@ -60,16 +65,7 @@ def test_disturbed_plants_and_the_reference_backend_are_not_compiled(get_model):
 
 def _chains_both_ways(model, x, N, omega, previous, monkeypatch):
     from verifiedrmpc.reach.chain import chain_lists
-    out = []
-    for use in (True, False):
-        with monkeypatch.context() as m:
-            if not use:
-                m.setattr(compiled, "programs", lambda model, h: None)
-            try:
-                out.append(chain_lists(model, x, N, omega=omega, previous=previous))
-            except (ReachError, DomainError) as exc:
-                out.append(f"{type(exc).__name__}: {exc}")
-    return out
+    return _with_and_without(lambda: chain_lists(model, x, N, omega=omega, previous=previous), monkeypatch)
 
 
 def test_compiled_chain_equals_the_python_chain(get_model, monkeypatch):

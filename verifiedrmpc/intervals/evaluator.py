@@ -145,8 +145,27 @@ def _domain_error(tape, out, exc, argument, lo, hi, index=None, count=None):
     return err
 
 
-class _BoxProgram:
+class _OneBox:
+    """:meth:`run`: the program compiled (:mod:`.kernel`, the same doubles) when there is one and
+    it returns, else interpreted (``run_python``)."""
+
+    compiled = None                       # kernel.natural_program or kernel.mean_value_program
+
+    def run(self, lo, hi):
+        n = self.n
+        if len(lo) != n or len(hi) != n:
+            raise DimensionError(f"expected a box of dimension {n}, got {len(lo)} and {len(hi)} coordinates")
+        if self.kernel is not None:
+            out = self.compiled(self.kernel, lo, hi)
+            if out is not None:
+                return out
+        return self.run_python(lo, hi)
+
+
+class _BoxProgram(_OneBox):
     """A tape on one box: registers are tuples ``(lo, hi)``; ``R[out] = fn(R[a], R[b])``."""
+
+    compiled = staticmethod(kernel.natural_program)
 
     def __init__(self, tape):
         self.tape = tape
@@ -158,16 +177,6 @@ class _BoxProgram:
         self.n = tape.n_vars
         self.outputs = tape.outputs
         self.kernel = kernel.pack_natural(tape, self.template, self.steps)
-
-    def run(self, lo, hi):
-        n = self.n
-        if len(lo) != n or len(hi) != n:
-            raise DimensionError(f"expected a box of dimension {n}, got {len(lo)} and {len(hi)} coordinates")
-        if self.kernel is not None:         # the same program compiled (see .kernel); None: run it here
-            out = kernel.natural_program(self.kernel, lo, hi)
-            if out is not None:
-                return out
-        return self.run_python(lo, hi)
 
     def run_python(self, lo, hi):
         """The program interpreted (what :meth:`run` does without the compiled kernel)."""
@@ -184,13 +193,15 @@ class _BoxProgram:
         return [R[r][0] for r in self.outputs], [R[r][1] for r in self.outputs]
 
 
-class _MeanValueBox:
+class _MeanValueBox(_OneBox):
     """Natural and mean-value forms on one box in one pass.
 
     The primal instructions run fused (box and centre values, :data:`.fast.FUSED_OPS`), then
     the derivative instructions on the box; per output, the mean-value form is
     ``f(c) + [-S, S]`` with ``S`` an upper bound of ``sum_j |k_j| |g_j(X)| r_j``.
     """
+
+    compiled = staticmethod(kernel.mean_value_program)
 
     def __init__(self, derivs, natural):
         tape = derivs.tape
@@ -267,16 +278,6 @@ class _MeanValueBox:
         self.plan = tuple(plan)
         self.outputs = tape.outputs
         self.kernel = kernel.pack_mean_value(tape, self.template, self.steps, len(primal), self.plan)
-
-    def run(self, lo, hi):
-        n = self.n
-        if len(lo) != n or len(hi) != n:
-            raise DimensionError(f"expected a box of dimension {n}, got {len(lo)} and {len(hi)} coordinates")
-        if self.kernel is not None:         # the same program compiled (see .kernel); None: run it here
-            out = kernel.mean_value_program(self.kernel, lo, hi)
-            if out is not None:
-                return out
-        return self.run_python(lo, hi)
 
     def run_python(self, lo, hi):
         """The program interpreted (what :meth:`run` does without the compiled kernel)."""

@@ -76,16 +76,15 @@ def chain_lists(model, x_hat, N, omega=None, previous=None, z_form=False, Ulo=No
     cur = ([down(a - eh) for a, eh in zip(x, Ehi)], [up(a - el) for a, el in zip(x, Elo)])
     sets, tubes = [], []
     start, intersected = 0, False
-    hs, h_hi, packed, factors = _substep_data(model, model.tau, 1)
-    if packed is not None and not z_form and N >= 0:
+    _, h_hi, packed, factors = _substep_data(model, model.tau, 1)
+    if packed is not None and not z_form:
         # compiled as far as one sub-step per period goes: the very doubles of the loop below
+        # (fresh lists, owned by the caller)
         start, intersected, done, tubes = compiled.chain(packed, factors, h_hi, x, N, omega, previous, Elo, Ehi,
                                                          Ulo, Uhi, REMAINDER_SHARE)
         if start > N:
-            return [(list(lo), list(hi)) for lo, hi in done], [(list(lo), list(hi)) for lo, hi in tubes]
-        sets = [(list(lo), list(hi)) for lo, hi in done[:start]]
-        tubes = [(list(lo), list(hi)) for lo, hi in tubes]
-        cur = (list(done[start][0]), list(done[start][1]))
+            return done, tubes
+        sets, cur = done[:start], done[start]
     for j in range(start, N + 1):
         if not (j == start and intersected):
             if omega is not None:

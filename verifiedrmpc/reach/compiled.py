@@ -132,4 +132,4 @@ def chain(packed, factors, h_hi, x, N, omega, previous, Elo, Ehi, Ulo, Uhi, shar
     rows = min(j, N) + 1
     a, b = slo[:rows].tolist(), shi[:rows].tolist()
     c, d = tlo[:min(j, N)].tolist(), thi[:min(j, N)].tolist()
-    return j, intersected, list(zip(a, b)), list(zip(c, d))
+    return j, intersected, list(zip(a, b)), list(zip(c, d))           # fresh lists of (lo, hi) pairs

@@ -19,6 +19,7 @@ import numpy as np
 
 from ..intervals import kernel
 from ..sets import rigor
+from .compiled import check_plan_compiled
 
 __all__ = ["PlanCheck", "nominal_enclosure", "check_plan", "interval_matvec_upper",
            "prediction_matrices", "feasible_plan"]
@@ -35,11 +36,13 @@ class PlanCheck:
 
 
 def _imatvec(Mlo, Mhi, xlo, xhi):
-    """Enclosure of ``M x`` for an interval matrix and an interval vector (mid-radius form)."""
+    """Enclosure of ``M x`` for an interval matrix and an interval vector (mid-radius form; a
+    non-finite ``x`` gives a non-finite enclosure, which no check passes)."""
     Mm = Mlo + 0.5 * (Mhi - Mlo)
     Mr = rigor.up(np.maximum(Mhi - Mm, Mm - Mlo))
-    xm = xlo + 0.5 * (xhi - xlo)
-    xr = rigor.up(np.maximum(xhi - xm, xm - xlo))
+    with np.errstate(invalid="ignore", over="ignore"):
+        xm = xlo + 0.5 * (xhi - xlo)
+        xr = rigor.up(np.maximum(xhi - xm, xm - xlo))
     lo, hi = rigor.matvec_enclosure(Mm, xm)
     spread = rigor.matvec_enclosure(np.abs(Mm), xr)[1]
     spread = rigor.up(spread + rigor.matvec_enclosure(Mr, rigor.up(np.abs(xm) + xr))[1])
@@ -99,7 +102,6 @@ def check_plan(data, z_lo, z_hi, v, g_state, v_lo, v_hi, A_P, b_P):
     N = v.shape[0] - 1
     stacked = getattr(data, "Pz_lo", None) is not None and data.Pz_lo.shape[0] == (N + 2) * data.n
     if stacked and kernel.ENABLED and np.array_equal(z_lo, z_hi):
-        from .compiled import check_plan_compiled
         ok, worst, where = check_plan_compiled(data, z_lo, v, g_state, v_lo, v_hi, A_P, b_P)
         return PlanCheck(ok=ok, min_slack=worst, worst=where)
     if stacked:
