@@ -147,3 +147,20 @@ def test_the_bit_pattern_steps_are_nextafter():
         assert repr(kernel._up(x)) == repr(math.nextafter(x, math.inf)), x
         assert repr(kernel._dn(x)) == repr(math.nextafter(x, -math.inf)), x
     assert math.isnan(kernel._up(math.nan)) and math.isnan(kernel._dn(math.nan))
+
+
+def test_a_failing_compiled_path_hands_over_with_a_warning(monkeypatch):
+    """Compiled code that cannot be compiled or run: the interpreted code gives the result, the
+    process switches the compiled paths off and says so once."""
+    fn = interval_function(sympy.sin(x) * y, (x, y))
+    prog = _programs(fn)[0]
+    expected = prog.run_python([0.1, 0.2], [0.3, 0.4])
+
+    def broken(*args):
+        raise RuntimeError("no machine code")
+    monkeypatch.setattr(kernel, "ENABLED", True)          # restored (on) after the test
+    monkeypatch.setattr(kernel, "run_natural", broken)
+    with pytest.warns(kernel.KernelWarning, match="natural_program"):
+        assert prog.run([0.1, 0.2], [0.3, 0.4]) == expected
+    assert not kernel.ENABLED
+    assert prog.run([0.1, 0.2], [0.3, 0.4]) == expected   # no second warning (an error under pytest)

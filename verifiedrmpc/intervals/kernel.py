@@ -34,8 +34,10 @@ function reads when it compiles it -- so constants are written out here and comp
 their Python sources at import (:data:`CONSTANTS_MATCH`, ``reach.compiled.TOLERANCES_MATCH``).
 """
 
+import functools
 import math
 import os
+import warnings
 
 import numpy as np
 
@@ -47,7 +49,7 @@ try:                                   # pragma: no cover - exercised by the ins
 except ImportError:                    # pragma: no cover
     numba = None
 
-__all__ = ["ENABLED", "KERNEL_OPS", "OK", "FALLBACK", "pack_natural", "pack_mean_value", "run_natural",
+__all__ = ["ENABLED", "KERNEL_OPS", "OK", "FALLBACK", "KernelWarning", "guarded", "pack_natural", "pack_mean_value", "run_natural",
            "run_mean_value", "natural_program", "mean_value_program"]
 
 NINF = -INF
@@ -70,6 +72,30 @@ ENABLED = numba is not None and os.environ.get("VERIFIEDRMPC_KERNEL", "1") != "0
 
 OK = 0
 FALLBACK = 1                           # the Python program must run (domain, 0 * inf, infinite side)
+
+
+class KernelWarning(RuntimeWarning):
+    """The compiled code failed (Numba could not compile or run it): from then on the process
+    runs the interpreted code (the test-suite turns this warning into an error)."""
+
+
+def guarded(fn):
+    """A compiled path's entry point that returns None (run the interpreted code) when the
+    compiled code is off or fails; a failure switches it off for the process, with a
+    :class:`KernelWarning`."""
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        global ENABLED
+        if not ENABLED:
+            return None
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:  # noqa: BLE001 - any failure of compiled code: the interpreted code decides
+            ENABLED = False
+            warnings.warn(f"verifiedrmpc: the compiled code failed in {fn.__name__} ({type(exc).__name__}: "
+                          f"{str(exc)[:200]}); the interpreted code runs instead", KernelWarning, stacklevel=2)
+            return None
+    return wrapper
 
 KERNEL_OPS = {"add": 0, "sub": 1, "mul": 2, "div": 3, "neg": 4, "recip": 5, "sqr": 6, "powi": 7,
               "sqrt": 8, "exp": 9, "sin": 10, "cos": 11}
@@ -680,6 +706,7 @@ def pack_mean_value(tape, template, steps, n_fused, plan):
             np.array(terms, dtype=np.int64).reshape(-1, 4), np.array(ks, dtype=float))
 
 
+@guarded
 def natural_program(packed, lo, hi):
     """Run a packed natural program on float lists: ``(lo, hi)`` lists, or None (run the Python one)."""
     status, a, b = run_natural(*packed, np.array(lo, dtype=float), np.array(hi, dtype=float))
@@ -688,6 +715,7 @@ def natural_program(packed, lo, hi):
     return a.tolist(), b.tolist()
 
 
+@guarded
 def mean_value_program(packed, lo, hi):
     """Run a packed mean-value program on float lists: ``(lo, hi)`` lists, or None."""
     status, a, b = run_mean_value(*packed, np.array(lo, dtype=float), np.array(hi, dtype=float))
@@ -728,9 +756,11 @@ def run_mean_value_rows(code, n_fused, tmpl, outputs, plan, cover, terms, term_k
     return status, out_lo, out_hi
 
 
+@guarded
 def program_rows(packed, lo, hi):
     """A packed program (natural or mean-value) on the rows of 2-D float arrays: ``(status,
-    out_lo, out_hi)``; rows whose status is not :data:`OK` must be run by the Python program."""
+    out_lo, out_hi)``; rows whose status is not :data:`OK` must be run by the Python program
+    (None: all of them)."""
     lo = np.ascontiguousarray(lo, dtype=float)
     hi = np.ascontiguousarray(hi, dtype=float)
     if len(packed) == 4:

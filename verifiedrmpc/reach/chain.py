@@ -77,11 +77,12 @@ def chain_lists(model, x_hat, N, omega=None, previous=None, z_form=False, Ulo=No
     sets, tubes = [], []
     start, intersected = 0, False
     _, h_hi, packed, factors = _substep_data(model, model.tau, 1)
-    if packed is not None and not z_form:
-        # compiled as far as one sub-step per period goes: the very doubles of the loop below
-        # (fresh lists, owned by the caller)
-        start, intersected, done, tubes = compiled.chain(packed, factors, h_hi, x, N, omega, previous, Elo, Ehi,
-                                                         Ulo, Uhi, REMAINDER_SHARE)
+    # compiled as far as one sub-step per period goes: the very doubles of the loop below
+    # (fresh lists, owned by the caller); None: the loop does all
+    done = None if packed is None or z_form else compiled.chain(packed, factors, h_hi, x, N, omega, previous,
+                                                                 Elo, Ehi, Ulo, Uhi, REMAINDER_SHARE)
+    if done is not None:
+        start, intersected, done, tubes = done
         if start > N:
             return done, tubes
         sets, cur = done[:start], done[start]

@@ -54,6 +54,7 @@ def programs(model, h):
     return cache[h]
 
 
+@kernel.guarded
 def substep(packed, Slo, Shi, Ulo, Uhi, h_hi, c_lo, c_hi):
     """One sub-step: ``(status, (Blo, Bhi), (end_lo, end_hi), share)`` as float lists.
 
@@ -88,6 +89,7 @@ def error_programs(model):
     return cache
 
 
+@kernel.guarded
 def error_zonotopes(packed, lo, hi, Elo, Ehi, r_bar):
     """Per box ``S_s`` (rows of ``lo``, ``hi``): ``(centers, Mc, rho)`` of the zonotope
     ``centers_s + Mc_s E + diag(rho_s) [−1, 1]^n ⊇ Ẽ(S_s) ⊕ [−r̄, r̄]`` for a symmetric ``E``, from
@@ -98,6 +100,7 @@ def error_zonotopes(packed, lo, hi, Elo, Ehi, r_bar):
     return None if status != OK else (centers, Mc, rho)
 
 
+@kernel.guarded
 def support_upper(Dlo, Dhi, centers, Mc, rE, rho):
     """Upper bounds ``(q, k)`` of the supports of the zonotopes ``centers_s + Mc_s diag(rE) ξ +
     diag(rho_s) η`` (``|ξ|, |η| <= 1``) at the interval directions ``[Dlo, Dhi]``:
@@ -112,6 +115,7 @@ _EMPTY = np.empty(0)
 _EMPTY2 = np.empty((0, 0))
 
 
+@kernel.guarded
 def chain(packed, factors, h_hi, x, N, omega, previous, Elo, Ehi, Ulo, Uhi, share_limit):
     """The compiled part of the chain (see :func:`_chain`): ``(j, intersected, sets, tubes)`` with
     ``sets`` the ``(lo, hi)`` lists of rows ``0 … j`` (row ``j`` as :func:`_chain` says) and

@@ -19,7 +19,7 @@ contains 0 because ``0 ∈ E`` and the residual vanishes at ``e = 0``.
 
 import numpy as np
 
-from ..intervals import fast, kernel
+from ..intervals import fast
 from ..intervals.rounding import down, down_array, up, up_array
 from ..sets import rigor
 from ..sets import Box, Zonotope
@@ -218,8 +218,9 @@ def support_bounds_batch(Dlo, Dhi, centers, Mc, rE, rho):
     :func:`error_sets_batch` at the q interval directions ``[Dlo, Dhi]`` (rows):
     ``h(d) <= d̃ᵀc + Σ_l |d̃ᵀ Mc[:, l]| r_E,l + Σ_i |d̃_i| ρ_i + rad(d)ᵀ(|c| + |Mc| r_E + ρ)``
     with ``d̃`` the midpoint of the direction."""
-    if kernel.ENABLED:
-        return compiled.support_upper(Dlo, Dhi, centers, Mc, rE, rho)
+    out = compiled.support_upper(Dlo, Dhi, centers, Mc, rE, rho)       # None: the compiled code is off
+    if out is not None:
+        return out
     Dlo = np.asarray(Dlo, dtype=float)
     Dhi = np.asarray(Dhi, dtype=float)
     k, n = centers.shape

@@ -339,8 +339,8 @@ def step_lists(model, Slo, Shi, Ulo=None, Uhi=None, h=None, z_form=True, want_tu
         z = None
         for _ in range(substeps):
             # the compiled sub-step gives the very doubles of the Python one (see .compiled)
-            status = (compiled.substep(packed, lo, hi, Ulo, Uhi, h_hi, *factors) if packed is not None
-                      else (compiled.FALLBACK,))
+            status = compiled.substep(packed, lo, hi, Ulo, Uhi, h_hi, *factors) if packed is not None else None
+            status = (compiled.FALLBACK,) if status is None else status
             if status[0] == compiled.NO_APRIORI:
                 ok = False
                 break

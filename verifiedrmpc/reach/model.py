@@ -57,8 +57,9 @@ class Evaluator:
         """The same as :meth:`batch` by one-box programs: faster than NumPy for a few boxes (one
         call of the compiled program for all of them when there is one)."""
         prog = self._one_box_program(form)
-        if prog is not None and prog.kernel is not None:
-            status, a, b = kernel.program_rows(prog.kernel, lo, hi)
+        out = kernel.program_rows(prog.kernel, lo, hi) if prog is not None and prog.kernel is not None else None
+        if out is not None:
+            status, a, b = out
             for s in np.flatnonzero(status != kernel.OK):      # what the compiled program hands over
                 a[s], b[s] = prog.run(lo[s].tolist(), hi[s].tolist())
             return a, b

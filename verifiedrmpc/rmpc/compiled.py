@@ -12,11 +12,12 @@ last bits, both enclose the exact values.)
 
 import numpy as np
 
-from ..intervals.kernel import _check_plan
+from ..intervals.kernel import _check_plan, guarded
 
 __all__ = ["check_plan_compiled"]
 
 
+@guarded
 def check_plan_compiled(data, z, v, g_state, v_lo, v_hi, A_P, b_P):
     """``(ok, min_slack, worst)`` as :func:`.plan.check_plan` for a point ``ẑ``."""
     c = np.ascontiguousarray

@@ -17,7 +17,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..intervals import kernel
 from ..sets import rigor
 from .compiled import check_plan_compiled
 
@@ -101,9 +100,10 @@ def check_plan(data, z_lo, z_hi, v, g_state, v_lo, v_hi, A_P, b_P):
     v = np.asarray(v, dtype=float)
     N = v.shape[0] - 1
     stacked = getattr(data, "Pz_lo", None) is not None and data.Pz_lo.shape[0] == (N + 2) * data.n
-    if stacked and kernel.ENABLED and np.array_equal(z_lo, z_hi):
-        ok, worst, where = check_plan_compiled(data, z_lo, v, g_state, v_lo, v_hi, A_P, b_P)
-        return PlanCheck(ok=ok, min_slack=worst, worst=where)
+    out = check_plan_compiled(data, z_lo, v, g_state, v_lo, v_hi, A_P, b_P) if stacked and np.array_equal(
+        z_lo, z_hi) else None                          # None: the compiled code is off
+    if out is not None:
+        return PlanCheck(ok=out[0], min_slack=out[1], worst=out[2])
     if stacked:
         lo, hi = stacked_nominal_enclosure(data, z_lo, z_hi, v)
     else:
