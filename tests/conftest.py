@@ -2,6 +2,7 @@
 
 import os
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 settings.register_profile("default", deadline=None, derandomize=True,
@@ -56,3 +57,15 @@ def design_of(name):
         from verifiedrmpc.rmpc import design
         _DESIGNS[name] = design(vr.load_plant(name))
     return _DESIGNS[name]
+
+
+@pytest.fixture(params=["compiled", "numpy"])
+def code_path(request, monkeypatch):
+    """Runs a test twice: on the compiled paths and on the interpreted (NumPy) code."""
+    from verifiedrmpc.intervals import kernel
+    if request.param == "numpy":
+        monkeypatch.setattr(kernel, "ENABLED", False)
+    elif not kernel.ENABLED:
+        pytest.skip("the compiled paths need Numba (not installed, or VERIFIEDRMPC_KERNEL=0); "
+                    "the numpy variant of this test still runs")
+    return request.param

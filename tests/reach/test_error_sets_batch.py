@@ -54,15 +54,10 @@ def test_compiled_zonotopes_are_those_of_error_set_lists(name, get_model):
         assert np.array_equal(rho[s], [up(max(y - m, m - x)) for x, y, m in zip(rlo, rhi, mid)])
 
 
-@pytest.mark.parametrize("path", ["compiled", "numpy"])
 @pytest.mark.parametrize("name", PLANTS)
-def test_batch_zonotopes_contain_true_errors(name, path, get_model, monkeypatch):
+def test_batch_zonotopes_contain_true_errors(name, code_path, get_model):
     """12 boxes x 24 points (x at corners and inside, e at vertices of E and inside), 200 bits."""
     model = get_model(name)
-    if path == "numpy":
-        monkeypatch.setattr(compiled, "error_programs", lambda model: None)
-    elif not kernel.ENABLED:
-        pytest.skip("Numba is not available")
     rng = np.random.default_rng(12)
     boxes = _boxes(model, rng, 12)
     lo = np.array([b[0] for b in boxes])
@@ -86,7 +81,7 @@ def test_batch_zonotopes_contain_true_errors(name, path, get_model, monkeypatch)
                     lin = sum(mpmath.mpf(float(Mc[s, i, j])) * em[j] for j in range(n))
                     rest = zt[i] - mpmath.mpf(float(centers[s, i])) - lin
                     COUNT["checks"] += 1
-                    assert abs(rest) <= mpmath.mpf(float(rho[s, i])), (name, path, s, k, i)
+                    assert abs(rest) <= mpmath.mpf(float(rho[s, i])), (name, code_path, s, k, i)
 
 
 def _exact_support(Dlo, Dhi, c, M, rE, rho):
@@ -119,14 +114,9 @@ def _directions(rng, q, n):
     return D - width * np.abs(D), D + width * np.abs(D) + width * (D == 0)
 
 
-@pytest.mark.parametrize("path", ["compiled", "numpy"])
 @pytest.mark.parametrize("scale", [1e-7, 1e-3, 1.0, 10.0])
-def test_support_bounds_are_rigorous_and_tight(path, scale, monkeypatch):
+def test_support_bounds_are_rigorous_and_tight(code_path, scale):
     """40 directions x 6 zonotopes per scale, against exact rational supports."""
-    if path == "numpy":
-        monkeypatch.setattr(kernel, "ENABLED", False)
-    elif not kernel.ENABLED:
-        pytest.skip("Numba is not available")
     rng = np.random.default_rng(int(-np.log10(scale) * 7) + 100)
     n = 4
     centers, Mc, rE, rho = _zonotopes(rng, 6, n, scale)

@@ -11,8 +11,7 @@ import numpy as np
 import pytest
 import sympy
 
-from verifiedrmpc.intervals import kernel
-from verifiedrmpc.rmpc.exact import fmatmul, fpower_list, to_fractions
+from verifiedrmpc.rmpc.exact import fmatmul, to_fractions
 from verifiedrmpc.rmpc.plan import check_plan
 from verifiedrmpc.rmpc.tightening import tightening_data
 
@@ -64,14 +63,9 @@ def _case(rng, scale):
     return z, v, g, v_lo, v_hi, A_P, b_P
 
 
-@pytest.mark.parametrize("path", ["compiled", "numpy"])
 @pytest.mark.parametrize("scale", [1e-7, 1e-3, 1.0, 10.0])
-def test_plan_check_is_a_rigorous_and_tight_lower_bound(path, scale, monkeypatch):
+def test_plan_check_is_a_rigorous_and_tight_lower_bound(code_path, scale):
     """60 random plans per scale: reported slack <= exact slack <= reported + 1e-12 scale."""
-    if path == "numpy":
-        monkeypatch.setattr(kernel, "ENABLED", False)
-    elif not kernel.ENABLED:
-        pytest.skip("Numba is not available")
     rng = np.random.default_rng(int(1000 * scale) + 7)
     outcomes = set()
     for _ in range(60):
@@ -86,12 +80,7 @@ def test_plan_check_is_a_rigorous_and_tight_lower_bound(path, scale, monkeypatch
     assert outcomes == {True, False}
 
 
-@pytest.mark.parametrize("path", ["compiled", "numpy"])
-def test_a_hair_of_violation_is_refused(path, monkeypatch):
-    if path == "numpy":
-        monkeypatch.setattr(kernel, "ENABLED", False)
-    elif not kernel.ENABLED:
-        pytest.skip("Numba is not available")
+def test_a_hair_of_violation_is_refused(code_path):
     rng = np.random.default_rng(3)
     z, v, g, v_lo, v_hi, A_P, b_P = _case(rng, 1.0)
     g = np.full_like(g, 1e3)
@@ -106,14 +95,9 @@ def test_a_hair_of_violation_is_refused(path, monkeypatch):
     assert not chk.ok and chk.worst == ("state", 2, 1)
 
 
-@pytest.mark.parametrize("path", ["compiled", "numpy"])
-def test_a_plan_or_data_that_is_not_real_is_refused(path, monkeypatch):
+def test_a_plan_or_data_that_is_not_real_is_refused(code_path):
     """NaN or inf where a zero coefficient would skip it (an input with a zero column of B, not in
     the terminal rows), and a NaN bound: never ok (found by review)."""
-    if path == "numpy":
-        monkeypatch.setattr(kernel, "ENABLED", False)
-    elif not kernel.ENABLED:
-        pytest.skip("Numba is not available")
     n2 = 2
     A2 = sympy.Matrix([[1, sympy.Rational(1, 10)], [0, 1]])
     B2 = sympy.Matrix([[sympy.Rational(1, 200), 0], [sympy.Rational(1, 10), 0]])
