@@ -351,19 +351,21 @@ def _odd(k):
 
 
 @_jit
-def k_sin(al, ah):
-    if not (-TRIG_ARG_LIMIT <= al and ah <= TRIG_ARG_LIMIT and ah - al < 6.0):
-        return -1.0, 1.0
-    y1 = math.sin(al)
-    y2 = math.sin(ah)
-    if y1 <= y2:
-        lo = _dn((y1 * _RD if y1 >= 0.0 else y1 * _RU) - ABS_MARGIN) if al != 0.0 else 0.0
-        hi = _up((y2 * _RU if y2 >= 0.0 else y2 * _RD) + ABS_MARGIN) if ah != 0.0 else 0.0
-    else:
-        lo = _dn((y2 * _RD if y2 >= 0.0 else y2 * _RU) - ABS_MARGIN) if ah != 0.0 else 0.0
-        hi = _up((y1 * _RU if y1 >= 0.0 else y1 * _RD) + ABS_MARGIN) if al != 0.0 else 0.0
-    k_lo = np.ceil((al - _HALF_PI) / PI_LO - FUZZ)
-    k_hi = np.floor((ah - _HALF_PI) / PI_LO + FUZZ)
+def _widened_lo(y):
+    """fast._wlo: a lower bound of the true value of a libm result y (the module's margins)."""
+    return _dn((y * _RD if y >= 0.0 else y * _RU) - ABS_MARGIN)
+
+
+@_jit
+def _widened_hi(y):
+    """fast._whi: an upper bound of the true value of a libm result y."""
+    return _up((y * _RU if y >= 0.0 else y * _RD) + ABS_MARGIN)
+
+
+@_jit
+def _with_extrema(lo, hi, k_lo, k_hi):
+    """The end values of sin / cos clipped to [-1, 1], widened to an extremum that the interval
+    may contain: critical points k_lo .. k_hi (several: both; one: a maximum at even k)."""
     if k_hi >= k_lo:
         if k_hi > k_lo:
             return -1.0, 1.0
@@ -374,6 +376,23 @@ def k_sin(al, ah):
 
 
 @_jit
+def k_sin(al, ah):
+    if not (-TRIG_ARG_LIMIT <= al and ah <= TRIG_ARG_LIMIT and ah - al < 6.0):
+        return -1.0, 1.0
+    y1 = math.sin(al)
+    y2 = math.sin(ah)
+    if y1 <= y2:
+        lo = _widened_lo(y1) if al != 0.0 else 0.0
+        hi = _widened_hi(y2) if ah != 0.0 else 0.0
+    else:
+        lo = _widened_lo(y2) if ah != 0.0 else 0.0
+        hi = _widened_hi(y1) if al != 0.0 else 0.0
+    k_lo = np.ceil((al - _HALF_PI) / PI_LO - FUZZ)
+    k_hi = np.floor((ah - _HALF_PI) / PI_LO + FUZZ)
+    return _with_extrema(lo, hi, k_lo, k_hi)
+
+
+@_jit
 def k_cos(al, ah):
     if not (-TRIG_ARG_LIMIT <= al and ah <= TRIG_ARG_LIMIT and ah - al < 6.0):
         return -1.0, 1.0
@@ -381,17 +400,11 @@ def k_cos(al, ah):
     y2 = math.cos(ah)
     if y1 > y2:
         y1, y2 = y2, y1
-    lo = _dn((y1 * _RD if y1 >= 0.0 else y1 * _RU) - ABS_MARGIN)
-    hi = _up((y2 * _RU if y2 >= 0.0 else y2 * _RD) + ABS_MARGIN)
+    lo = _widened_lo(y1)
+    hi = _widened_hi(y2)
     k_lo = np.ceil(al / PI_LO - FUZZ)
     k_hi = np.floor(ah / PI_LO + FUZZ)
-    if k_hi >= k_lo:
-        if k_hi > k_lo:
-            return -1.0, 1.0
-        if not _odd(k_lo):
-            return (lo if lo > -1.0 else -1.0), 1.0
-        return -1.0, (hi if hi < 1.0 else 1.0)
-    return (lo if lo > -1.0 else -1.0), (hi if hi < 1.0 else 1.0)
+    return _with_extrema(lo, hi, k_lo, k_hi)
 
 
 @_jit
