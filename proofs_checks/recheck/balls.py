@@ -110,8 +110,8 @@ def compile_expr(expr, symbols):
             if ex.is_Integer:
                 k = int(ex)
                 if k >= 0:
-                    return lambda xs: _ipow(b(xs), k)
-                return lambda xs: 1 / _ipow(b(xs), -k)
+                    return lambda xs: ipow(b(xs), k)
+                return lambda xs: 1 / ipow(b(xs), -k)
             if ex == sympy.Rational(1, 2):
                 return lambda xs: b(xs).sqrt()
             if ex == sympy.Rational(-1, 2):
@@ -126,16 +126,15 @@ def compile_expr(expr, symbols):
     return build(as_expr(expr))
 
 
-def _ipow(x, k):
-    """``x^k`` for an integer ``k >= 0`` by multiplications (an even power of ``|x|`` is tight;
-    Arb's ``**`` of a ball containing 0 is not finite)."""
-    if k == 0:
-        return arb(1)
-    base = abs(x) if k % 2 == 0 else x
-    out = abs(x) if k % 2 == 0 else x
-    for _ in range(k - 1):
-        out = out * (abs(x) if k % 2 == 0 else base)
-    return out
+def ipow(x, k):
+    """``x^k`` for an integer ``k >= 0``, from the endpoints: an odd power is increasing, so
+    ``[lo^k, hi^k]``; an even power is ``[min|x|^k, max|x|^k]``.  (A midpoint-radius product
+    ``x · x`` of a ball about 0 reaches below 0, Arb's ``abs`` does not tighten a ball that
+    contains 0, and Arb's ``**`` of such a ball is not finite.)"""
+    if k <= 1 or not x.is_finite():
+        return arb(1) if k == 0 else x
+    lo, hi = (x.abs_lower(), x.abs_upper()) if k % 2 == 0 else (x.lower(), x.upper())
+    return interval(endpoints(lo ** k)[0], endpoints(hi ** k)[1])
 
 
 def _sum(values):

@@ -35,6 +35,15 @@ def _lie(expr, field, states):
     return sum((sympy.diff(expr, x) * fx for x, fx in zip(states, field)), sympy.Integer(0))
 
 
+def _tidy(expr):
+    """``expr`` or its SymPy simplification, whichever has fewer operations.  An equal expression
+    (simplification is exact algebra); the shorter one repeats variables less, so its ball
+    extension is tighter: the DC motor's ``L_f h`` is ``xi2 (1 - xi2)`` only after the terms in
+    ``xi1`` and ``xi3`` cancel, and without the cancellation its Jacobian row depends on them."""
+    s = sympy.simplify(expr)
+    return s if sympy.count_ops(s) < sympy.count_ops(expr) else expr
+
+
 class Derivation:
     """``T``, ``M``, ``b``, ``R`` (SymPy), the relative degrees, the exact ``A``, ``B`` and the
     zero conditions ``L_g L_f^k h_i`` that must vanish identically."""
@@ -46,14 +55,14 @@ class Derivation:
         self.states, self.degrees = xs, list(degrees)
         self.T, self.b, rows, self.zero_conditions = [], [], [], []
         for i, h in enumerate(plant.h):
-            lf = h
+            lf = _tidy(h)
             for k in range(degrees[i]):
                 self.T.append(lf)
                 if k < degrees[i] - 1:
                     self.zero_conditions += [_lie(lf, list(G[:, j]), xs) for j in range(G.shape[1])]
                 else:
                     rows.append([_lie(lf, list(G[:, j]), xs) for j in range(G.shape[1])])
-                lf = _lie(lf, f, xs)
+                lf = _tidy(_lie(lf, f, xs))
             self.b.append(lf)
         self.R = sympy.Matrix(rows)
         self.M = sympy.Matrix([[sympy.diff(t, x) for x in xs] for t in self.T])

@@ -11,12 +11,17 @@ exact residual ``r = c - H^T y``, bounded by ``|r|^T R`` with ``R`` the box the 
 coordinate rows give (A. Neumaier and O. Shcherbina, Math. Programming 99, 2004).
 """
 
+import itertools
 from fractions import Fraction
 
 import numpy as np
 import scipy.optimize
 
 __all__ = ["F", "vec", "mat", "matmul", "matvec", "dot", "box_support", "zonotope_support", "Polytope"]
+
+
+#: candidate active rows tried beyond the dimension when the multipliers are solved exactly
+CANDIDATES = 4
 
 
 def F(x):
@@ -116,6 +121,35 @@ class Polytope:
         if up is not None and down is not None:
             self.radius[j] = max(abs(up), abs(down))
 
+    def _exact_multipliers(self, c, y, slack):
+        """``min y^T h`` over exact solutions ``y >= 0`` of ``H_S^T y = c`` for the sets ``S`` of
+        at most ``n`` candidate rows (the rows HiGHS marks active: the largest float multipliers
+        and the smallest primal slacks), or None.  Tried in turn because a float solution's
+        spurious small multipliers or a degenerate vertex (more than ``n`` active rows) can put a
+        wrong row among the ``n`` largest.  The basis HiGHS reports is tried first and accepted
+        unless HiGHS's optimum breaks a row (by its feasibility tolerance, ~1e-9): then the
+        reported basis is not the optimal one, and the basis that row enters gives a smaller
+        bound."""
+        scale = float(np.max(y)) if y.size and np.max(y) > 0 else 1.0
+        by_y = [i for i in np.argsort(-y) if y[i] > 1e-12 * scale]
+        by_slack = [i for i in np.argsort(slack) if slack[i] <= 1e-9 * (1.0 + abs(self._hf[i]))]
+        cands = list(dict.fromkeys(by_y[:self.n + CANDIDATES] + by_slack[:self.n + CANDIDATES]))[:self.n + CANDIDATES]
+        best = None
+        first = [tuple(by_y[:self.n])] if by_y else []        # usually the basis itself
+        broken = slack.size and float(np.min(slack)) < 0.0
+        for size in range(min(self.n, len(cands)), 0, -1):
+            for rows in itertools.chain(first if size == min(self.n, len(cands)) else [],
+                                        itertools.combinations(cands, size)):
+                ya = _solve([[self.H[i][j] for i in rows] for j in range(self.n)], c)
+                if ya is not None and all(v >= 0 for v in ya):
+                    bound = sum((v * self.h[i] for v, i in zip(ya, rows)), Fraction(0))
+                    best = bound if best is None else min(best, bound)
+                    if rows in first and not broken:
+                        return best
+            if best is not None:
+                return best
+        return None
+
     def support(self, c):
         """A rigorous upper bound of ``max c^T x`` over the polytope (a Fraction), or None."""
         c = [F(x) for x in c]
@@ -124,12 +158,9 @@ class Polytope:
         if res.status != 0 or res.ineqlin is None:
             return None
         y = np.maximum(-np.asarray(res.ineqlin.marginals, dtype=float), 0.0)
-        active = [i for i in np.argsort(-y) if y[i] > 1e-12 * max(1.0, float(np.max(y)))][: self.n]
-        if active:
-            HT = [[self.H[i][j] for i in active] for j in range(self.n)]
-            ya = _solve(HT, c)
-            if ya is not None and all(v >= 0 for v in ya):
-                return sum((v * self.h[i] for v, i in zip(ya, active)), Fraction(0))
+        exact_bound = self._exact_multipliers(c, y, np.asarray(res.ineqlin.residual, dtype=float))
+        if exact_bound is not None:
+            return exact_bound
         yq = [F(float(v)) for v in y]
         r = [cj - sum((yq[i] * self.H[i][j] for i in range(len(yq)) if yq[i]), Fraction(0))
              for j, cj in enumerate(c)]

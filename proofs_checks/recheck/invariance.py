@@ -1,0 +1,394 @@
+"""The linear claims, decided in exact rationals: ``pf_nonempty``, ``tube_invariant``,
+``cp_invariant`` (both schemes) and ``initial_feasibility`` (the vertex plans)."""
+
+import itertools
+from fractions import Fraction
+
+from .balls import bisect_until, Enclosure, Undecided
+from .context import (axes_of, box_add, BUDGET, CONFIRMED, fmt, linear_range, NOT, pieces_text, REFUTED,
+                       within)
+from .linear import box_support, dot, F, matmul, matvec, Polytope, vec, zonotope_support
+
+
+def pf_nonempty(ctx):
+    P = ctx.sets.get("P_f")
+    if P is None:
+        return NOT, "the certificate gives no P_f"
+    H, h = [vec(r) for r in P["A"]], vec(P["b"])
+    if any(b <= 0 for b in h):
+        return NOT, "some row of P_f has b <= 0: the origin is not proven interior"
+    radius = min(b / sum(abs(a) for a in row) for row, b in zip(H, h) if any(row))
+    return CONFIRMED, f"every b of P_f is > 0: the ball of radius {fmt(radius)} about 0 lies in P_f (exact)"
+
+
+
+
+def closed_loop(ctx):
+    K = [vec(r) for r in ctx.ctrl["K"]]
+    return [[a + bk for a, bk in zip(ra, rb)] for ra, rb in zip(ctx.der.A, matmul(ctx.der.B, K))], K
+
+
+def zonotope_of(ctx, name):
+    s = ctx.sets.get(name)
+    if s is None or "generators" not in s:
+        return None
+    return vec(s["center"]), [vec(r) for r in s["generators"]]
+
+
+def _box_or_zero(ctx, name):
+    b = ctx.box(name)
+    return b if b is not None else ([Fraction(0)] * ctx.n, [Fraction(0)] * ctx.n)
+
+
+def _mapped_zono_support(c, M, zono):
+    """Support of ``M · zono`` in ``c``: the zonotope's support in ``M^T c``."""
+    ct = [sum((c[i] * M[i][j] for i in range(len(c))), Fraction(0)) for j in range(len(M[0]))]
+    return zonotope_support(ct, *zono)
+
+
+def _rows_hold(rows, bound_of, what):
+    """Every row ``(c, rhs)`` has a rigorous bound ``<= rhs``; returns (status, detail, margin)."""
+    worst = None
+    for k, (c, rhs) in enumerate(rows):
+        bound = bound_of(c)
+        if bound is None:
+            return NOT, f"{what}: row {k + 1}: no exact bound (LP undecided)", None
+        margin = rhs - bound
+        worst = margin if worst is None else min(worst, margin)
+        if margin < 0:
+            return NOT, f"{what}: row {k + 1}: bound {fmt(bound)} > {fmt(rhs)}", None
+    return CONFIRMED, what, worst
+
+
+def tube_invariant(ctx):
+    if ctx.scheme != "tube":
+        return "not applicable", "paper scheme"
+    S_set, Et = ctx.sets.get("S"), zonotope_of(ctx, "E_tilde_max")
+    if S_set is None or Et is None:
+        return NOT, "the certificate gives no S or Ẽ_max zonotope"
+    S = Polytope(S_set["A"], S_set["b"])
+    ABK, K = closed_loop(ctx)
+    BK = matmul(ctx.der.B, K)
+    W = ctx.box("W") or ctx.box("W_sound")        # the W that w_sound shows to contain the mismatch
+    rho = vec(ctx.ctrl.get("tube", {}).get("rho_bar", [0] * ctx.n))
+    rho_box = ([-r for r in rho], rho)
+    rows = list(zip(S.H, S.h))
+
+    def invariance(c):
+        s = S.support([dot(c, [ABK[i][j] for i in range(ctx.n)]) for j in range(ctx.n)])
+        if s is None:
+            return None
+        return s + _mapped_zono_support(c, BK, Et) + box_support(c, *W) + box_support(c, *rho_box)
+
+    st, detail, m1 = _rows_hold(rows, invariance, "(A+BK)S ⊕ BK·Ẽ_max ⊕ W ⊕ ρ̄ ⊆ S")
+    if st != CONFIRMED:
+        return st, detail
+    neg = (vec([-x for x in Et[0]]), [[-g for g in row] for row in Et[1]])
+    st, detail2, m2 = _rows_hold(rows, lambda c: zonotope_support(c, *neg) + box_support(c, *rho_box),
+                                 "−Ẽ_max ⊕ ρ̄ ⊆ S")
+    if st != CONFIRMED:
+        return st, detail2
+    return CONFIRMED, f"{len(rows)} rows: {detail} (smallest margin {fmt(m1)}); {detail2} (smallest {fmt(m2)}), exact"
+
+
+def _w_hat(ctx, Et):
+    """Ŵ_max formed here: ``W ⊕ Ẽ_max ⊕ (−A Ẽ_max) ⊕ [−ε, ε]`` as a zonotope (centre, generators),
+    from the certificate's W, Ẽ_max and ε (never its Ŵ_max)."""
+    n, A = ctx.n, ctx.der.A
+    W = ctx.box("W") or ctx.box("W_sound")        # the W that w_sound shows to contain the mismatch
+    eps = F(ctx.ctrl.get("eps") or 0)
+    c_e, G_e = Et
+    centre = [(a + b) / 2 + ce - sum((A[i][j] * c_e[j] for j in range(n)), Fraction(0))
+              for i, (a, b, ce) in enumerate(zip(W[0], W[1], c_e))]
+    p = len(G_e[0])
+    cols = [[(W[1][i] - W[0][i]) / 2 if i == k else Fraction(0) for i in range(n)] for k in range(n)]
+    cols += [[G_e[i][j] for i in range(n)] for j in range(p)]
+    cols += [[-sum((A[i][k] * G_e[k][j] for k in range(n)), Fraction(0)) for i in range(n)] for j in range(p)]
+    cols += [[eps if i == k else Fraction(0) for i in range(n)] for k in range(n)]
+    return centre, [[col[i] for col in cols] for i in range(n)]
+
+
+def _paper_cp_invariant(ctx):
+    """Paper scheme: ``C_p ⊆ Y`` (Y's offsets formed here from Z, Ŵ_max, Ẽ_max, V_inner_global),
+    ``Φ C_p ⊕ D_N Ŵ_max ⊆ C_p`` and ``P_f ⊕ D_N Ŵ_max ⊆ C_p``, with ``Φ = [[A+BK, 0], [K, 0]]``,
+    ``L_i = (A+BK)^i``, ``D_N = [L_N; K L_{N−1}]`` (exact rationals)."""
+    C_set, P_set, Et = ctx.sets.get("C_p"), ctx.sets.get("P_f"), zonotope_of(ctx, "E_tilde_max")
+    Z, V = ctx.box("Z"), ctx.box("V_inner_global")
+    if None in (C_set, P_set, Et, Z, V):
+        return NOT, "the certificate lacks C_p, P_f, Ẽ_max, Z or V_inner_global"
+    n, N = ctx.n, int(ctx.ctrl["N"])
+    ABK, K = closed_loop(ctx)
+    m = len(K)
+    Wh = _w_hat(ctx, Et)
+    L = [[[Fraction(int(i == j)) for j in range(n)] for i in range(n)]]
+    for _ in range(N):
+        L.append(matmul(ABK, L[-1]))
+    KL = [matmul(K, Li) for Li in L]
+
+    def h_w(c, M):
+        """Support of M Ŵ in c (M maps the z-space)."""
+        return zonotope_support([sum((c[i] * M[i][j] for i in range(len(c))), Fraction(0)) for j in range(n)], *Wh)
+
+    C, P = Polytope(C_set["A"], C_set["b"]), Polytope(P_set["A"], P_set["b"])
+    if C.n != n + m:
+        return NOT, f"C_p has {C.n} columns, expected n + m = {n + m}"
+    rows = []
+    neg = (vec([-x for x in Et[0]]), [[-g for g in row] for row in Et[1]])
+    for i in range(n):
+        for sgn, bound in ((1, Z[1][i]), (-1, -Z[0][i])):
+            c = [Fraction(sgn if k == i else 0) for k in range(n)]
+            g = bound - sum((h_w(c, L[t]) for t in range(N)), Fraction(0)) - zonotope_support(c, *neg)
+            rows.append((c + [Fraction(0)] * m, g))
+    for i in range(m):
+        for sgn, bound in ((1, V[1][i]), (-1, -V[0][i])):
+            c = [Fraction(sgn if k == i else 0) for k in range(m)]
+            g = bound - sum((h_w(c, KL[t]) for t in range(N - 1)), Fraction(0))
+            rows.append(([Fraction(0)] * n + c, g))
+    st, d1, m1 = _rows_hold(rows, C.support, "C_p ⊆ Y")
+    if st != CONFIRMED:
+        return st, d1
+
+    def d_support(a):
+        return h_w(a[:n], L[N]) + h_w(a[n:], KL[N - 1])
+
+    def phi_row(a):
+        az, av = a[:n], a[n:]
+        # aᵀ Φ p = (az (A+BK) + av K) z
+        img = [sum((az[i] * ABK[i][j] for i in range(n)), Fraction(0)) +
+               sum((av[i] * K[i][j] for i in range(m)), Fraction(0)) for j in range(n)] + [Fraction(0)] * m
+        s_ = C.support(img)
+        return None if s_ is None else s_ + d_support(a)
+
+    st, d2, m2 = _rows_hold(list(zip(C.H, C.h)), phi_row, "Φ C_p ⊕ D_N Ŵ_max ⊆ C_p")
+    if st != CONFIRMED:
+        return st, d2
+
+    def pf_row(a):
+        s_ = P.support(a)
+        return None if s_ is None else s_ + d_support(a)
+
+    st, d3, m3 = _rows_hold(list(zip(C.H, C.h)), pf_row, "P_f ⊕ D_N Ŵ_max ⊆ C_p")
+    if st != CONFIRMED:
+        return st, d3
+    return CONFIRMED, (f"{d1} (Y formed here, smallest margin {fmt(m1)}); {d2} ({len(C.H)} facets, smallest "
+                       f"{fmt(m2)}); {d3} (smallest {fmt(m3)}); Ŵ_max formed here as W ⊕ Ẽ_max ⊕ (−A Ẽ_max) ⊕ ±ε, exact")
+
+
+def cp_invariant(ctx):
+    if ctx.scheme != "tube":
+        return _paper_cp_invariant(ctx)
+    P_set, S_set, Et = ctx.sets.get("P_f"), ctx.sets.get("S"), zonotope_of(ctx, "E_tilde_max")
+    Z, V = ctx.box("Z"), ctx.box("V_inner_global")
+    if P_set is None or S_set is None or Et is None or Z is None or V is None:
+        return NOT, "the certificate lacks P_f, S, Ẽ_max, Z or V_inner_global"
+    P, S = Polytope(P_set["A"], P_set["b"]), Polytope(S_set["A"], S_set["b"])
+    ABK, K = closed_loop(ctx)
+    n, m = ctx.n, len(K)
+
+    def mapped(c):
+        return P.support([dot(c, [ABK[i][j] for i in range(n)]) for j in range(n)])
+
+    st, d1, m1 = _rows_hold(list(zip(P.H, P.h)), mapped, "(A+BK)P_f ⊆ P_f")
+    if st != CONFIRMED:
+        return st, d1
+    unit = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
+    z_rows = [(unit[i], Z[1][i]) for i in range(n)] + [([-x for x in unit[i]], -Z[0][i]) for i in range(n)]
+
+    def in_z(c):
+        a, b = P.support(c), S.support(c)
+        return None if a is None or b is None else a + b
+
+    st, d2, m2 = _rows_hold(z_rows, in_z, "P_f ⊆ Z ⊖ S")
+    if st != CONFIRMED:
+        return st, d2
+    eye = [[Fraction(int(i == j)) for j in range(m)] for i in range(m)]
+    v_rows = [(eye[i], V[1][i]) for i in range(m)] + [([-x for x in eye[i]], -V[0][i]) for i in range(m)]
+
+    def in_v(c):
+        ck = [dot(c, [K[i][j] for i in range(m)]) for j in range(n)]
+        a, b = P.support(ck), S.support(ck)
+        return None if a is None or b is None else a + b + zonotope_support(ck, *Et)
+
+    st, d3, m3 = _rows_hold(v_rows, in_v, "K P_f ⊆ V_inner_global ⊖ K(S ⊕ Ẽ_max)")
+    if st != CONFIRMED:
+        return st, d3
+    return CONFIRMED, (f"{d1} ({len(P.H)} rows, smallest margin {fmt(m1)}); {d2} (smallest {fmt(m2)}); "
+                       f"{d3} (smallest {fmt(m3)}), exact")
+
+
+
+
+def _b0_contains_image(ctx, B0):
+    """``T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0`` (Arb, each component on its own, cutting its coordinates)."""
+    X0 = ctx.box("X0")
+    E = ctx.given("E", False)
+    region = box_add(X0, E)
+    rbar = vec(ctx.ctrl.get("r_bar") or [0] * ctx.n)
+    total = 0
+    for i, t in enumerate(ctx.der.T):
+        lo_i, hi_i = B0[0][i] + rbar[i], B0[1][i] - rbar[i]
+        exact_range = linear_range(t, ctx.der.states, *region)
+        if exact_range is not None:
+            if not (lo_i <= exact_range[0] and exact_range[1] <= hi_i):
+                return False, total
+            continue
+        enc = Enclosure([t], ctx.der.states)
+
+        def holds(lo, hi, enc=enc, lo_i=lo_i, hi_i=hi_i):
+            try:
+                v = enc(lo, hi)[0]
+            except Undecided:
+                return None
+            return True if within(v, lo_i, hi_i) else None
+
+        status, pieces, _ = bisect_until(region[0], region[1], holds, BUDGET, axes_of(t, ctx.der.states))
+        total += pieces
+        if status != "proven":
+            return False, total
+    return True, total
+
+
+def _vertex_box(ctx):
+    """``(plans, vertices, B0, pieces, why)``: the vertex plans, their points, the box they span,
+    and whether ``T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0`` was proven (``why`` is None when all holds)."""
+    plans = ctx.ctrl.get("vertex_plans") or []
+    n = ctx.n
+    if not plans or len(plans) != 2 ** n:
+        return plans, None, None, 0, "the certificate does not carry a plan for each vertex of B0"
+    verts = [vec(p["vertex"]) for p in plans]
+    B0 = ([min(v[i] for v in verts) for i in range(n)], [max(v[i] for v in verts) for i in range(n)])
+    corners = {tuple(v) for v in verts}
+    if len(corners) != 2 ** n or any(tuple(B0[1][i] if c else B0[0][i] for i, c in enumerate(bits)) not in corners
+                                     for bits in itertools.product([0, 1], repeat=n)):
+        return plans, verts, B0, 0, "the plans' points are not the vertices of one box"
+    ok, pieces = _b0_contains_image(ctx, B0)
+    return plans, verts, B0, pieces, None if ok else "T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0 not decided"
+
+
+def _paper_initial_feasibility(ctx):
+    """Paper scheme: at each vertex ẑ of B0 the plan ``(v_0 … v_N)`` meets, exactly,
+    ``z̄_j ∈ Z ⊖ ⊕_{i<j} L_i Ŵ_max ⊖ (−Ẽ_max)`` (j = 0 … N), ``v_j ∈ V_j ⊖ ⊕_{i<j} K L_i Ŵ_max``
+    (j < N; V_j the initial input box of time j, else V_inner_global) and ``(z̄_{N+1}, v_N) ∈ P_f``."""
+    plans, verts, B0, pieces, why = _vertex_box(ctx)
+    if why:
+        return NOT, why
+    P_set, Et, Z, V = ctx.sets.get("P_f"), zonotope_of(ctx, "E_tilde_max"), ctx.box("Z"), ctx.box("V_inner_global")
+    if None in (P_set, Et, Z, V):
+        return NOT, "the certificate lacks P_f, Ẽ_max, Z or V_inner_global"
+    n, m, N = ctx.n, len(ctx.plant.inputs), int(ctx.ctrl["N"])
+    ABK, K = closed_loop(ctx)
+    Wh = _w_hat(ctx, Et)
+    neg = (vec([-x for x in Et[0]]), [[-g for g in row] for row in Et[1]])
+    L = [[[Fraction(int(i == j)) for j in range(n)] for i in range(n)]]
+    for _ in range(N):
+        L.append(matmul(ABK, L[-1]))
+
+    def h(c, M):
+        return zonotope_support([sum((c[i] * M[i][j] for i in range(len(c))), Fraction(0)) for j in range(n)], *Wh)
+
+    dirs_z = [[Fraction(s_ if k == i else 0) for k in range(n)] for s_ in (1, -1) for i in range(n)]
+    dirs_v = [[Fraction(s_ if k == i else 0) for k in range(m)] for s_ in (1, -1) for i in range(m)]
+    bz = [Z[1][i] for i in range(n)] + [-Z[0][i] for i in range(n)]
+    g_state, acc = [], [zonotope_support(d, *neg) for d in dirs_z]
+    for j in range(N + 1):
+        g_state.append([b - a for b, a in zip(bz, acc)])
+        acc = [a + h(d, L[j]) for a, d in zip(acc, dirs_z)]
+    boxes = [(vec(lo), vec(hi)) for lo, hi in (ctx.ctrl.get("initial_input_boxes") or {}).get("boxes") or []]
+    g_input, accv = [], [Fraction(0)] * (2 * m)
+    for j in range(N):
+        Vj = boxes[j] if j < len(boxes) else V
+        bv = [Vj[1][i] for i in range(m)] + [-Vj[0][i] for i in range(m)]
+        g_input.append([b - a for b, a in zip(bv, accv)])
+        KL = matmul(K, L[j])
+        accv = [a + h(d, KL) for a, d in zip(accv, dirs_v)]
+    P = Polytope(P_set["A"], P_set["b"])
+    A, B = ctx.der.A, ctx.der.B
+    worst = None
+    for p, z0 in zip(plans, verts):
+        plan = [vec(row) for row in p["plan"]]
+        if len(plan) != N + 1:
+            return NOT, f"a plan has {len(plan)} inputs, the paper scheme's has N + 1 = {N + 1}"
+        z = list(z0)
+        for j in range(N + 1):
+            vals = z + [-x for x in z]
+            slacks = [g - v for g, v in zip(g_state[j], vals)]
+            if j < N:
+                slacks += [g - v for g, v in zip(g_input[j], plan[j] + [-x for x in plan[j]])]
+            low = min(slacks)
+            worst = low if worst is None else min(worst, low)
+            if low < 0:
+                return REFUTED, f"the plan at the vertex {[fmt(v) for v in z0]} violates a row of step {j} (exact)"
+            z = [a + b for a, b in zip(matvec(A, z), matvec(B, plan[j]))]
+        ext = z + plan[N]                             # (z̄_{N+1}, v_N)
+        for row, b in zip(P.H, P.h):
+            low = b - dot(row, ext)
+            worst = min(worst, low)
+            if low < 0:
+                return REFUTED, f"the plan at the vertex {[fmt(v) for v in z0]} ends outside P_f (exact)"
+    return CONFIRMED, (f"every one of the {len(plans)} vertex plans meets the global state and input rows (formed here "
+                       f"from Z, Ŵ_max = W ⊕ Ẽ_max ⊕ (−A Ẽ_max) ⊕ ±ε, Ẽ_max, the input boxes) and P_f exactly "
+                       f"(smallest slack {fmt(worst)}); T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0 ({pieces_text(pieces)}); by "
+                       "convexity every start in B0 is feasible")
+
+
+def initial_feasibility(ctx):
+    if ctx.scheme != "tube":
+        return _paper_initial_feasibility(ctx)
+    plans, verts, B0, pieces, why = _vertex_box(ctx)
+    if why:
+        return NOT, why
+    n, m = ctx.n, len(ctx.plant.inputs)
+    S_set, P_set, Et, Z, V = (ctx.sets.get("S"), ctx.sets.get("P_f"), zonotope_of(ctx, "E_tilde_max"), ctx.box("Z"),
+                              ctx.box("V_inner_global"))
+    if None in (S_set, P_set, Et, Z, V):
+        return NOT, "the certificate lacks S, P_f, Ẽ_max, Z or V_inner_global"
+    S, P = Polytope(S_set["A"], S_set["b"]), Polytope(P_set["A"], P_set["b"])
+    _, K = closed_loop(ctx)
+    unit = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
+    # Z ⊖ S: upper bounds of +z_i and −z_i
+    g_hi, g_lo = [], []
+    for i in range(n):
+        a, b = S.support(unit[i]), S.support([-x for x in unit[i]])
+        if a is None or b is None:
+            return NOT, "a support of S could not be bounded"
+        g_hi.append(Z[1][i] - a)
+        g_lo.append(Z[0][i] + b)
+    # K(S ⊕ Ẽ_max): upper bounds of ±(K s)_i, to tighten the input boxes of j >= 1
+    t_hi, t_lo = [], []
+    for i in range(m):
+        ck = [K[i][j] for j in range(n)]
+        a, b = S.support(ck), S.support([-x for x in ck])
+        if a is None or b is None:
+            return NOT, "a support of K S could not be bounded"
+        t_hi.append(a + zonotope_support(ck, *Et))
+        t_lo.append(b + zonotope_support([-x for x in ck], *Et))
+    boxes = [(vec(lo), vec(hi)) for lo, hi in (ctx.ctrl.get("initial_input_boxes") or {}).get("boxes") or []]
+    A, B = ctx.der.A, ctx.der.B
+    N = int(ctx.ctrl["N"])
+    worst = None
+    for p, z0 in zip(plans, verts):
+        plan = [vec(row) for row in p["plan"]]
+        if len(plan) != N:
+            return NOT, f"a plan has {len(plan)} steps, the horizon is {N}"
+        z = list(z0)
+        for j in range(N):
+            slacks = [g_hi[i] - z[i] for i in range(n)] + [z[i] - g_lo[i] for i in range(n)]
+            Vj = boxes[j] if j < len(boxes) else V
+            vlo, vhi = (Vj if j == 0 else ([a + t for a, t in zip(Vj[0], t_lo)], [b - t for b, t in zip(Vj[1], t_hi)]))
+            slacks += [vhi[i] - plan[j][i] for i in range(m)] + [plan[j][i] - vlo[i] for i in range(m)]
+            low = min(slacks)
+            worst = low if worst is None else min(worst, low)
+            if low < 0:
+                return REFUTED, (f"the plan at the vertex {[fmt(v) for v in z0]} violates a row of step {j} by "
+                                 f"{fmt(-low)} (exact)")
+            z = [a + b for a, b in zip(matvec(A, z), matvec(B, plan[j]))]
+        for row, b in zip(P.H, P.h):
+            low = b - dot(row, z)
+            worst = min(worst, low)
+            if low < 0:
+                return REFUTED, f"the plan at the vertex {[fmt(v) for v in z0]} ends outside P_f (exact)"
+    return CONFIRMED, (f"every one of the {len(plans)} vertex plans meets Z ⊖ S, the input boxes (V_0 at j = 0, "
+                       f"then ⊖ K(S ⊕ Ẽ_max)) and P_f exactly (smallest slack {fmt(worst)}); "
+                       f"T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0 ({pieces_text(pieces)}); by convexity every start in B0 is feasible")
+
+

@@ -1,0 +1,320 @@
+"""The structure claims: the given sets, the feedback linearization (``fl_derivation``), E's
+origin, and the regions ``z_sound`` and ``x0_sound`` — with the box Ω' ⊇ T⁻¹(Z) the other
+claims are stated on."""
+
+import itertools
+from fractions import Fraction
+
+import sympy
+
+from verifiedrmpc.plant.expressions import parse_expression
+
+from .balls import (as_expr, bisect_until, compile_expr, Enclosure, endpoints, evaluate, exact, interval,
+    Undecided)
+from .context import (axes_of, balls_of, box_add, box_hull, box_inside, BUDGET, CONFIRMED, fmt, linear_range,
+                       NOT, pieces_text, REFUTED, WIDEN, within)
+from .derive import is_zero
+from .linear import F
+
+
+def given_sets(ctx):
+    """The sets the design computed with contain the plant file's E, D and W (when given); X and U
+    are taken from the plant file itself (rounded inward) by every check below."""
+    out = []
+    for name in ("E", "D", "W"):
+        spec, got = ctx.plant.sets.get(name), ctx.box(name)
+        if spec is None or not hasattr(spec, "lower"):
+            continue
+        if got is None:
+            out.append(f"the certificate gives no box {name}")
+            continue
+        for i, (lo, hi) in enumerate(zip(spec.lower, spec.upper)):
+            clo, chi = sympy.Rational(got[0][i].numerator, got[0][i].denominator), \
+                sympy.Rational(got[1][i].numerator, got[1][i].denominator)
+            if not bool(clo <= lo and chi >= hi):
+                out.append(f"{name} coordinate {i + 1}: the certificate's [{fmt(got[0][i])}, {fmt(got[1][i])}] does "
+                           f"not contain the plant file's [{lo}, {hi}]")
+    if ctx.given("X", True) is None:
+        out.append("X is not a box in the plant file (not re-checked yet)")
+    stated = {"tau_exact": str(ctx.ctrl.get("tau_exact")), "scheme": ctx.ctrl.get("scheme"),
+              "constraints": ctx.ctrl.get("constraints")}
+    wanted = {"tau_exact": str(ctx.plant.tau), "scheme": ctx.plant.scheme, "constraints": ctx.plant.constraints}
+    for key, value in wanted.items():
+        if key == "tau_exact":
+            try:
+                same = Fraction(stated[key]) == Fraction(value)
+            except (ValueError, ZeroDivisionError):
+                same = False
+        else:
+            same = stated[key] == value
+        if not same:
+            out.append(f"controller.{key}: the certificate states {stated[key]!r}, the plant file {value!r}")
+    return (CONFIRMED, "the certificate's E (D, W) contain the plant file's (exact); X and U are read from the "
+                       "plant file, rounded inward; its period, scheme and constraint semantics are the file's") \
+        if not out else (REFUTED, "; ".join(out))
+
+
+
+
+def _imul(a, b):
+    """``[a] · [b]`` for intervals of exact rationals (exact: the extremes are endpoint products)."""
+    p = [x * y for x in a for y in b]
+    return min(p), max(p)
+
+
+def interval_det(M):
+    """An interval of exact rationals enclosing the determinant of every matrix with entries in
+    the intervals ``M[i][j] = (lo, hi)`` (cofactor expansion evaluated in interval arithmetic).
+    Exact endpoints, not balls: a product of two wide midpoint-radius balls is wider than the
+    interval product (the DC motor's ``(1 - 2 xi2)(-xi3 - 1)`` times ``1 - 2 xi2`` spans 0 as balls
+    and not as intervals)."""
+    if len(M) == 1:
+        return M[0][0]
+    lo = hi = Fraction(0)
+    for j in range(len(M)):
+        if M[0][j] == (0, 0):
+            continue
+        minor = [row[:j] + row[j + 1:] for row in M[1:]]
+        t_lo, t_hi = _imul(M[0][j], interval_det(minor))
+        lo, hi = (lo + t_lo, hi + t_hi) if j % 2 == 0 else (lo - t_hi, hi - t_lo)
+    return lo, hi
+
+
+def _entry_hull(fns, lo, hi, axes, cells):
+    """Exact intervals enclosing each entry over the box: the hull of the natural ball
+    enclosures on ``cells`` equal cuts of each coordinate in ``axes`` (the hull of enclosures of
+    the pieces encloses the entry on their union)."""
+    grids = [[(Fraction(lo[i]) + (Fraction(hi[i]) - Fraction(lo[i])) * k / (cells if i in axes else 1))
+              for k in range((cells if i in axes else 1) + 1)] for i in range(len(lo))]
+    hull = None
+    for idx in itertools.product(*[range(len(g) - 1) for g in grids]):
+        vals = evaluate(fns, [interval(g[k], g[k + 1]) for g, k in zip(grids, idx)])
+        if not all(v.is_finite() for v in vals):
+            raise Undecided("an entry has no finite enclosure")
+        ends = [endpoints(v) for v in vals]
+        hull = ends if hull is None else [(min(a[0], b[0]), max(a[1], b[1])) for a, b in zip(hull, ends)]
+    return hull
+
+
+def regular_on(matrix, states, box, split):
+    """Every matrix of the interval hull of ``matrix`` over each piece is nonsingular.  With
+    ``split`` the pieces come from bisection (pointwise nonsingularity on their union); without,
+    there is one piece, the whole box, whose hull may be tightened by taking the hull of the
+    entries' enclosures on a grid (still an enclosure of ``matrix`` over the whole box)."""
+    m = matrix.shape[0]
+    fns = [compile_expr(e, states) for e in matrix]
+    axes = [i for i, s in enumerate(states) if s in set().union(*(as_expr(e).free_symbols for e in matrix))]
+
+    def regular(entries):
+        d = interval_det([entries[i * m:(i + 1) * m] for i in range(m)])
+        return d[0] > 0 or d[1] < 0
+
+    def holds(lo, hi):
+        try:
+            return True if regular(_entry_hull(fns, lo, hi, axes, 1)) else None
+        except Undecided:
+            return None
+
+    if split:
+        return bisect_until(box[0], box[1], holds, BUDGET, axes)
+    cells = 1
+    while cells ** max(len(axes), 1) <= BUDGET:
+        try:
+            if regular(_entry_hull(fns, box[0], box[1], set(axes), cells)):
+                return "proven", cells ** len(axes), None
+        except Undecided:
+            pass
+        cells *= 2
+    return "undecided", cells ** len(axes), None
+
+
+def fl_derivation(ctx):
+    der, cert = ctx.der, ctx.cert
+    if sum(der.degrees) != ctx.n:
+        return REFUTED, f"the relative degrees {der.degrees} do not sum to n = {ctx.n}"
+    for c in der.zero_conditions:
+        z = is_zero(c)
+        if z is not True:
+            return (REFUTED if z is False else NOT), f"L_g L_f^k h = {c} is not identically 0 below the relative degree"
+    names = {s.name: s for s in ctx.plant.states}
+    try:
+        stated = [parse_expression(t, names) for t in cert["derivation"]["T"]]
+    except Exception as exc:  # noqa: BLE001 - a certificate string the parser refuses is not evidence
+        return NOT, f"the certificate's T could not be parsed: {exc}"
+    for i, (a, b) in enumerate(zip(der.T, stated)):
+        if is_zero(a - b) is not True:
+            return REFUTED, f"T[{i + 1}] of the certificate ({b}) differs from the re-derived {a}"
+    E = box_hull(ctx.box("E"), ctx.given("E", False))
+    tube = ctx.box("intersample_tube")
+    st, omega, why = preimage(ctx)
+    X = ctx.given("X", False)
+    if omega is None:
+        return NOT, f"no box Ω' ⊇ T^-1(Z): {why}"
+    r_box = box_hull(box_add(omega, E), tube)
+    t_box = box_hull(box_add(X, E), tube)
+    r_status, r_pieces, _ = regular_on(der.R, der.states, r_box, True)
+    if r_status != "proven":
+        return NOT, f"R(x) not proven nonsingular on box_hull(Ω ⊕ E, tube) within {BUDGET} pieces"
+    t_status, t_pieces, _ = regular_on(der.M, der.states, t_box, False)
+    if t_status != "proven":
+        return NOT, "the interval hull of M over box_hull(X ⊕ E, tube) is not proven regular (T injective undecided)"
+    return CONFIRMED, (f"re-derived T equals the certificate's; L_g L_f^k h ≡ 0 below the relative degrees "
+                       f"{der.degrees}; R nonsingular on box_hull(Ω' ⊕ E, tube) ({pieces_text(r_pieces)}); every matrix of "
+                       f"the hull of M over box_hull(X ⊕ E, tube) nonsingular (T injective there; entries enclosed on "
+                       f"{pieces_text(t_pieces)})")
+
+
+
+
+def e_contains_origin(ctx):
+    for name in ("E", "D"):
+        s = ctx.sets.get(name)
+        if s is None:
+            continue
+        if any(F(b) < 0 for b in s["b"]):
+            return REFUTED, f"0 is not in {name}: a row of A x <= b has b < 0"
+    return CONFIRMED, "E (and D) are H-polytopes (convex) with every b >= 0, so 0 lies in them (exact)"
+
+
+def t_inverse(ctx):
+    d = ctx.cert["derivation"]
+    if d.get("T_inv") in (None, "None"):
+        return None
+    zs = sympy.symbols(" ".join(f"z{i + 1}" for i in range(ctx.n)), real=True)
+    zs = list(zs) if ctx.n > 1 else [zs]
+    names = {z.name: z for z in zs}
+    inv = [parse_expression(t, names) for t in d["T_inv"]]
+    sub = dict(zip(ctx.plant.states, inv))
+    if not all(is_zero(t.xreplace(sub) - z) is True for t, z in zip(ctx.der.T, zs)):
+        return None
+    return inv, zs
+
+
+def preimage(ctx):
+    """``(status, Ω', detail)``: a box Ω' ⊇ T⁻¹(Z) inside X, from the closed-form T⁻¹ evaluated
+    on pieces of Z (cached).  The checks stated on Ω use Ω', never the certificate's Ω."""
+    if ctx.cache.get("preimage") is not None:
+        return ctx.cache["preimage"]
+    Z, X = ctx.box("Z"), ctx.given("X", True)
+    if Z is None or X is None:
+        ctx.cache["preimage"] = (NOT, None, "the certificate gives no Z, or X is not a box in the plant file")
+        return ctx.cache["preimage"]
+    try:
+        got = t_inverse(ctx)
+    except Exception as exc:  # noqa: BLE001
+        got, why = None, f"the certificate's T^-1 could not be parsed: {exc}"
+    else:
+        why = "no closed-form T^-1 with T(T^-1(z)) ≡ z (the Krawczyk preimage is not re-checked yet)"
+    if got is None:
+        ctx.cache["preimage"] = (NOT, None, why)
+        return ctx.cache["preimage"]
+    inv, zs = got
+    fns = [Enclosure([e], zs) for e in inv]
+
+    def enclose(target, budget):
+        """Each component of T^-1 on its own, cutting only the coordinates it contains."""
+        hull, total = [[None] * ctx.n, [None] * ctx.n], 0
+        for i, (fn, e) in enumerate(zip(fns, inv)):
+            exact_range = linear_range(e, zs, Z[0], Z[1])
+            if exact_range is not None:
+                if not (target[0][i] <= exact_range[0] and exact_range[1] <= target[1][i]):
+                    return "undecided", total, None
+                hull[0][i], hull[1][i] = exact_range
+                continue
+            def holds(lo, hi, fn=fn, i=i):
+                try:
+                    v = fn(lo, hi)[0]
+                except Undecided:
+                    return None
+                if not within(v, target[0][i], target[1][i]):
+                    return None
+                a, b = endpoints(v)
+                hull[0][i] = a if hull[0][i] is None else min(hull[0][i], a)
+                hull[1][i] = b if hull[1][i] is None else max(hull[1][i], b)
+                return True
+
+            status, pieces, _ = bisect_until(Z[0], Z[1], holds, budget, axes_of(e, zs))
+            total += pieces
+            if status != "proven":
+                return status, total, None
+        return "proven", total, hull
+
+    # the certificate's Ω (the box the tool's sets were formed on) when T^-1(Z) is proven inside
+    # it; else the hull of the enclosures inside X; else (a certificate that fails z_sound) the
+    # hull inside X widened about its centre, for the claims stated on Ω all the same
+    stated = ctx.box("Omega", ctx.cert.get("regions") or {})
+    if stated is not None:
+        status, pieces, _ = enclose(stated, BUDGET)
+        if status == "proven":
+            inside = box_inside(stated, X)
+            ctx.cache["preimage"] = (CONFIRMED, stated, (
+                f"T(T^-1(z)) ≡ z symbolically and T^-1(Z) ⊆ Ω ⊆ X for the certificate's Ω ({pieces_text(pieces)}); "
+                "with T injective (fl_derivation) no other point of that box maps into Z")) if inside else \
+                (REFUTED, stated, (f"T^-1 maps a vertex or the centre of Z outside X (proven); T^-1(Z) ⊆ Ω for the "
+                                   f"certificate's Ω ({pieces_text(pieces)}), used for the claims stated on Ω"))
+            if inside or _outside_x(ctx, enclose, X):
+                return ctx.cache["preimage"]
+    status, pieces, hull = enclose(X, BUDGET)
+    if status == "proven":
+        ctx.cache["preimage"] = (CONFIRMED, (hull[0], hull[1]), (
+            f"T(T^-1(z)) ≡ z symbolically and T^-1(Z) ⊆ Ω' ⊆ X ({pieces_text(pieces)}, Ω' upper "
+            f"[{', '.join(fmt(v) for v in hull[1])}]); with T injective (fl_derivation) no other point of "
+            "that box maps into Z"))
+        return ctx.cache["preimage"]
+    ctx.cache["preimage"] = (NOT, None, f"T^-1(Z) ⊆ X not decided within {BUDGET} pieces")
+    wide = ([(a + b) / 2 - WIDEN * (b - a) / 2 for a, b in zip(*X)], [(a + b) / 2 + WIDEN * (b - a) / 2 for a, b in zip(*X)])
+    status, pieces, hull = enclose(wide, BUDGET)
+    if status == "proven":
+        out = _outside_x(ctx, enclose, X)
+        ctx.cache["preimage"] = ((REFUTED if out else NOT), (hull[0], hull[1]), (
+            f"{'T^-1 maps a vertex or the centre of Z outside X (proven)' if out else f'T^-1(Z) ⊆ X not decided within {BUDGET} pieces'}; "
+            f"T^-1(Z) ⊆ Ω' (Ω' upper [{', '.join(fmt(v) for v in hull[1])}]), used for the claims stated on Ω"))
+    return ctx.cache["preimage"]
+
+
+def _outside_x(ctx, enclose, X):
+    """True when T^-1 at some point of Z (the centre of a face) lies outside X, proven."""
+    if "outside_x" not in ctx.cache:
+        ctx.cache["outside_x"] = False
+        inv, zs = t_inverse(ctx)
+        fns = [compile_expr(e, zs) for e in inv]
+        Z = ctx.box("Z")
+        centre = [(a + b) / 2 for a, b in zip(*Z)]
+        for corner in itertools.product(*zip(*Z)):
+            for point in (list(corner), centre):
+                try:
+                    vals = evaluate(fns, [exact(v) for v in point])
+                except Undecided:
+                    continue
+                if any(v > exact(b) or v < exact(a) for v, a, b in zip(vals, X[0], X[1])):
+                    ctx.cache["outside_x"] = True
+                    return True
+    return ctx.cache["outside_x"]
+
+
+def z_sound(ctx):
+    status, _, detail = preimage(ctx)
+    return status, detail
+
+
+def x0_sound(ctx):
+    X0, Z, X = ctx.box("X0"), ctx.box("Z"), ctx.given("X", True)
+    if X0 is None or Z is None or X is None:
+        return NOT, "the certificate gives no X0 or Z, or X is not a box"
+    if not box_inside(X0, X):
+        return REFUTED, "X0 does not lie in X"
+    fns = [compile_expr(t, ctx.der.states) for t in ctx.der.T]
+
+    def holds(lo, hi):
+        try:
+            vals = evaluate(fns, balls_of(lo, hi))
+        except Undecided:
+            return None
+        return True if all(within(v, a, b) for v, a, b in zip(vals, Z[0], Z[1])) else None
+
+    status, pieces, _ = bisect_until(X0[0], X0[1], holds, BUDGET)
+    if status != "proven":
+        return NOT, f"T(X0) ⊆ Z not decided within {BUDGET} pieces"
+    return CONFIRMED, f"T(X0) ⊆ Z ({pieces_text(pieces)}, Arb balls) and X0 ⊆ X (exact)"
+
+
