@@ -18,6 +18,7 @@ import json
 import time
 
 from .claims import CHECKS, CONFIRMED, NOT, REFUTED, Context, given_sets
+from .evidence import Evidence, claim
 from .derive import derive
 
 __all__ = ["recheck", "recheck_text", "summary", "passed", "RecheckError", "CONFIRMED", "REFUTED", "NOT"]
@@ -55,10 +56,14 @@ def _validate(cert):
         raise RecheckError(f"the certificate does not follow its schema at {where}: {exc.message[:200]}") from None
 
 
-def recheck(cert, plant_arg=None, progress=None, only=None):
-    """Re-check a certificate (a dict); returns a list of ``{id, status, detail, time_s, stated}``.
+def recheck(cert, plant_arg=None, progress=None, only=None, replay=True):
+    """Re-check a certificate (a dict); returns a list of ``{id, status, detail, time_s, stated,
+    evidence}``.
 
     ``only`` restricts the claims re-checked to those ids (the given sets are always checked).
+    With ``replay`` the evidence the certificate carries (``recheck.evidence``: subdivisions and
+    LP bases, :mod:`.evidence`) is verified first and searched again only where it does not
+    verify; ``evidence`` is what this run found, for the certificate.
 
     ``stated`` is the status the certificate gives the claim.  Raises :class:`RecheckError` on a
     certificate that does not follow the schema or a plant whose text does not match it.
@@ -76,24 +81,30 @@ def recheck(cert, plant_arg=None, progress=None, only=None):
     status, detail = given_sets(ctx)
     out.append({"id": "given_sets", "status": status, "detail": detail, "time_s": time.perf_counter() - t0,
                 "stated": None})
+    stored = (cert.get("recheck") or {}).get("evidence") or {} if replay else {}
     for cid, check in CHECKS.items():
         if only is not None and cid not in only:
             continue
         if progress is not None:
             progress(cid)
         t0 = time.perf_counter()
+        ev = Evidence(stored.get(cid))
         try:
-            status, detail = check(ctx)
+            with claim(ev):
+                status, detail = check(ctx)
         except Exception as exc:  # noqa: BLE001 - a check that cannot complete confirms nothing
             status, detail = NOT, f"the check could not complete: {type(exc).__name__}: {exc}"
+        if ev.text():
+            detail = f"{detail} [{ev.text()}]"
         out.append({"id": cid, "status": status, "detail": detail, "time_s": time.perf_counter() - t0,
-                    "stated": stated.get(cid)})
+                    "stated": stated.get(cid), "evidence": ev.recorded})
     return out
 
 
 def summary(cert, plant_arg=None):
-    """What ``certify`` records of the re-check: ``{confirmed, of, text, claims, time_s}``
-    (``of`` counts the claims the certificate passes; ``claims`` every result)."""
+    """What ``certify`` records of the re-check: ``{confirmed, of, text, claims, time_s,
+    evidence}`` (``of`` counts the claims the certificate passes; ``claims`` every result;
+    ``evidence`` what a later re-check replays)."""
     t0 = time.perf_counter()
     try:
         results = recheck(cert, plant_arg)
@@ -104,7 +115,8 @@ def summary(cert, plant_arg=None):
     refuted = [r["id"] for r in results if r["status"] == REFUTED]
     text = f"{ok}/{len(stated)} confirmed" + (f"; refuted: {', '.join(refuted)}" if refuted else "")
     return {"confirmed": ok, "of": len(stated), "text": text, "time_s": time.perf_counter() - t0,
-            "claims": [{k: r[k] for k in ("id", "status", "detail")} for r in results]}
+            "claims": [{k: r[k] for k in ("id", "status", "detail")} for r in results],
+            "evidence": {r["id"]: r["evidence"] for r in results if r.get("evidence") and any(r["evidence"].values())}}
 
 
 def passed(results, cert=None):

@@ -165,6 +165,44 @@ def evaluate(fns, balls):
 CUT = Fraction(65, 128)
 
 
+def _cut(lo, hi, axes, root):
+    """The piece's two halves by the one cutting rule (the widest coordinate relative to the
+    root box, cut at ``CUT``), or None when no coordinate of ``axes`` has width left."""
+    widths = [((Fraction(hi[i]) - Fraction(lo[i])) / root[i], i) for i in axes if root[i] > 0]
+    rel, axis = max(widths) if widths else (0, None)
+    if not rel > 0:
+        return None
+    cut = Fraction(lo[axis]) + (Fraction(hi[axis]) - Fraction(lo[axis])) * CUT
+    left_hi, right_lo = list(hi), list(lo)
+    left_hi[axis], right_lo[axis] = cut, cut
+    return (lo, left_hi), (right_lo, hi)
+
+
+def _replay(lower, upper, holds, bits, axes, root):
+    """The recorded subdivision ``bits`` (preorder: 1 cut, 0 leaf) verified: every leaf decided
+    by ``holds``; the leaves cover the box by construction.  ``(status, pieces, piece)`` as
+    :func:`bisect_until`, or None when the record does not verify (a leaf undecided, a cut
+    that the rule cannot make, bits left over or missing)."""
+    stack, i = [(list(lower), list(upper))], 0
+    while stack:
+        lo, hi = stack.pop()
+        if i >= len(bits):
+            return None
+        bit, i = bits[i], i + 1
+        if bit:
+            halves = _cut(lo, hi, axes, root)
+            if halves is None:
+                return None
+            stack += [halves[1], halves[0]]
+            continue
+        verdict = holds(lo, hi)
+        if verdict is False:
+            return "refuted", i, (lo, hi)
+        if verdict is not True:
+            return None
+    return ("proven", i, None) if i == len(bits) else None
+
+
 def bisect_until(lower, upper, holds, budget, axes=None):
     """Bisect the box until ``holds(lo, hi)`` is True on every piece.
 
@@ -172,29 +210,49 @@ def bisect_until(lower, upper, holds, budget, axes=None):
     or None (undecided: the piece is split).  Returns ``(status, pieces, piece)``: ``"proven"``,
     ``"refuted"`` (with the refuting piece) or ``"undecided"`` (with the first piece left when the
     budget of evaluated pieces ran out).  ``axes`` restricts the cuts to the coordinates listed.
+
+    Within a re-check (:mod:`.evidence`) a subdivision the certificate recorded is replayed
+    first, and the subdivision of a proof is recorded.
     """
+    from .evidence import current, pack_bits, unpack_bits
+
     axes = list(range(len(lower))) if axes is None else list(axes)
     # widths relative to the root box: a coordinate of range 20 (an input) and one of range 0.4 (an
     # angle) are cut in turn, not the wide one alone
     root = [Fraction(b) - Fraction(a) for a, b in zip(lower, upper)]
-    stack, pieces = [(list(lower), list(upper))], 0
+    ev = current()
+    if ev is not None:
+        stored = ev.take("trees")
+        try:
+            got = _replay(lower, upper, holds, unpack_bits(stored), axes, root) if stored else None
+        except (ValueError, TypeError):
+            got = None
+        if got is not None:
+            ev.record("trees", stored if got[0] == "proven" else None, True)
+            return got
+    stack, pieces, bits = [(list(lower), list(upper))], 0, []
+    result = None
     while stack:
         lo, hi = stack.pop()
         pieces += 1
         verdict = holds(lo, hi)
         if verdict is True:
+            bits.append(0)
             continue
         if verdict is False:
-            return "refuted", pieces, (lo, hi)
-        widths = [((Fraction(hi[i]) - Fraction(lo[i])) / root[i], i) for i in axes if root[i] > 0]
-        rel, axis = max(widths) if widths else (0, None)
-        if pieces + len(stack) + 2 > budget or not rel > 0:
-            return "undecided", pieces, (lo, hi)
-        cut = Fraction(lo[axis]) + (Fraction(hi[axis]) - Fraction(lo[axis])) * CUT
-        left_hi, right_lo = list(hi), list(lo)
-        left_hi[axis], right_lo[axis] = cut, cut
-        stack += [(right_lo, hi), (lo, left_hi)]
-    return "proven", pieces, None
+            result = ("refuted", pieces, (lo, hi))
+            break
+        halves = _cut(lo, hi, axes, root)
+        if pieces + len(stack) + 2 > budget or halves is None:
+            result = ("undecided", pieces, (lo, hi))
+            break
+        bits.append(1)
+        stack += [halves[1], halves[0]]
+    if result is None:
+        result = ("proven", pieces, None)
+    if ev is not None:
+        ev.record("trees", pack_bits(bits) if result[0] == "proven" else None, False)
+    return result
 
 
 class Enclosure:
@@ -230,15 +288,21 @@ class Enclosure:
 
 
 class SecondOrder(Enclosure):
-    """``f(c) + ∇f(c)·d + ½ dᵀ ∇²f(box) d`` (``d = box − c``) intersected with the natural and the
-    mean-value forms: its overestimation shrinks with the cube of the box's width where the
-    mean-value form's shrinks with the square (a Taylor form of order 2, Moore 1966, ch. 6)."""
+    """``f(c) + ∇_s f(c)·d_s + ½ d_sᵀ ∇²_s f(box) d_s + ∇_t f(box)·d_t`` (``d = box − c``; ``s`` the
+    coordinates listed in ``second``, all by default, ``t`` the others) intersected with the
+    natural and the mean-value forms.  Its overestimation shrinks with the cube of the box's
+    width in ``s`` where the mean-value form's shrinks with the square (a Taylor form of order 2,
+    Moore 1966, ch. 6); the coordinates in ``t`` (the mean value theorem in ``t`` first, then
+    Taylor's formula in ``s`` at the centre of ``t``) spare the Hessian entries, the costly part."""
 
-    def __init__(self, exprs, symbols):
+    def __init__(self, exprs, symbols, second=None):
         super().__init__(exprs, symbols)
         exprs = [as_expr(e) for e in exprs]
-        self.hess = [[[compile_expr(sympy.diff(e, a, b), self.symbols) for b in self.symbols] for a in self.symbols]
-                     for e in exprs]
+        self.s = list(range(len(self.symbols))) if second is None else list(second)
+        ss = [self.symbols[i] for i in self.s]
+        # the symmetric Hessian in s, its upper triangle
+        self.hess = [{(a, b): compile_expr(sympy.diff(e, ss[a], ss[b]), self.symbols)
+                      for a in range(len(ss)) for b in range(a, len(ss))} for e in exprs]
 
     def __call__(self, lo, hi):
         first = super().__call__(lo, hi)
@@ -246,16 +310,17 @@ class SecondOrder(Enclosure):
         c = [(Fraction(a) + Fraction(b)) / 2 for a, b in zip(lo, hi)]
         cb = [exact(v) for v in c]
         dev = [interval(Fraction(a) - ci, Fraction(b) - ci) for a, b, ci in zip(lo, hi, c)]
+        in_s = set(self.s)
         out = []
         for k, (f, row, H) in enumerate(zip(self.natural, self.grad, self.hess)):
             try:
                 val = evaluate([f], cb)[0]
-                for dfun, d in zip(row, dev):
-                    val = val + evaluate([dfun], cb)[0] * d
+                for i, (dfun, d) in enumerate(zip(row, dev)):
+                    val = val + evaluate([dfun], cb if i in in_s else balls)[0] * d
                 quad = exact(0)
-                for i in range(len(dev)):
-                    for j in range(len(dev)):
-                        quad = quad + evaluate([H[i][j]], balls)[0] * dev[i] * dev[j]
+                for (a, b), h in H.items():
+                    term = evaluate([h], balls)[0] * dev[self.s[a]] * dev[self.s[b]]
+                    quad = quad + (term if a == b else 2 * term)
                 val = val + quad / 2
             except Undecided:
                 out.append(first[k])

@@ -301,6 +301,23 @@ def e_tilde_sound(ctx):
 
 
 
+class _Tiered:
+    """The mean-value form of one expression, and its second-order Taylor form in the
+    coordinates ``second`` (built on first use: its Hessian is the costly part) for the pieces
+    the first does not decide."""
+
+    def __init__(self, expr, symbols, second):
+        self.expr, self.symbols, self.s = expr, symbols, second
+        self.first, self.second = Enclosure([expr], symbols), None
+
+    def __call__(self, lo, hi, tier=0):
+        if tier == 0:
+            return self.first(lo, hi)
+        if self.second is None:
+            self.second = SecondOrder([self.expr], self.symbols, self.s)
+        return self.second(lo, hi)
+
+
 def w_sound(ctx):
     """``W ⊇ W_sound``: for output ``i`` (chain length ``r``) and position ``j``, with
     ``ν = b + R u`` and ``k = r − j``, the mismatch of one period is
@@ -336,7 +353,7 @@ def w_sound(ctx):
     # stayed 5-9 % above the tool's W on the coupled oscillators after 4096 pieces; this form
     # decides it in 667)
     tau_s = sympy.Rational(tau.numerator, tau.denominator)
-    encs = [(r, [SecondOrder([d_e + tau_s / (r - j + 1) * a], vars_) for j in range(r)], compile_expr(beta, xs + us),
+    encs = [(r, [_Tiered(d_e + tau_s / (r - j + 1) * a, vars_, range(n + m)) for j in range(r)], compile_expr(beta, xs + us),
              [compile_expr(g, xs) for g in gains]) for r, d_e, a, beta, gains in terms]
 
     def coeff(k, p):
@@ -374,15 +391,18 @@ def w_sound(ctx):
             for j in range(r):
                 k = r - 1 - j
                 c0, c2 = coeff(k, 0), coeff(k, 2)
-                try:
-                    g = endpoints(rows[j](*point)[0])
-                except Undecided:
-                    return None
-                w_lo = c0 * g[0] + c2 * beta[0] - c0 * rnd
-                w_hi = c0 * g[1] + c2 * beta[1] + c0 * rnd
-                if outside and (w_lo > W[1][row] or w_hi < W[0][row]):
-                    return True
-                if not outside and not (W[0][row] <= w_lo and w_hi <= W[1][row]):
+                for tier in (0, 1):
+                    try:
+                        g = endpoints(rows[j](*point, tier=tier)[0])
+                    except Undecided:
+                        return None
+                    w_lo = c0 * g[0] + c2 * beta[0] - c0 * rnd
+                    w_hi = c0 * g[1] + c2 * beta[1] + c0 * rnd
+                    if outside and (w_lo > W[1][row] or w_hi < W[0][row]):
+                        return True
+                    if not outside and W[0][row] <= w_lo and w_hi <= W[1][row]:
+                        break
+                else:
                     return None
                 row += 1
         return None if outside else True

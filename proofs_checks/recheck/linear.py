@@ -22,6 +22,8 @@ __all__ = ["F", "vec", "mat", "matmul", "matvec", "dot", "box_support", "zonotop
 
 #: candidate active rows tried beyond the dimension when the multipliers are solved exactly
 CANDIDATES = 4
+#: a polytope with at most this many rows has every row tried as a candidate
+SMALL = 12
 
 
 def F(x):
@@ -122,9 +124,9 @@ class Polytope:
             self.radius[j] = max(abs(up), abs(down))
 
     def _exact_multipliers(self, c, y, slack):
-        """``min y^T h`` over exact solutions ``y >= 0`` of ``H_S^T y = c`` for the sets ``S`` of
+        """``(min y^T h, S)`` over exact solutions ``y >= 0`` of ``H_S^T y = c`` for the sets ``S`` of
         at most ``n`` candidate rows (the rows HiGHS marks active: the largest float multipliers
-        and the smallest primal slacks), or None.  Tried in turn because a float solution's
+        and the smallest primal slacks; every row of a small polytope), or None.  Tried in turn because a float solution's
         spurious small multipliers or a degenerate vertex (more than ``n`` active rows) can put a
         wrong row among the ``n`` largest.  The basis HiGHS reports is tried first and accepted
         unless HiGHS's optimum breaks a row (by its feasibility tolerance, ~1e-9): then the
@@ -134,40 +136,98 @@ class Polytope:
         by_y = [i for i in np.argsort(-y) if y[i] > 1e-12 * scale]
         by_slack = [i for i in np.argsort(slack) if slack[i] <= 1e-9 * (1.0 + abs(self._hf[i]))]
         cands = list(dict.fromkeys(by_y[:self.n + CANDIDATES] + by_slack[:self.n + CANDIDATES]))[:self.n + CANDIDATES]
+        if len(self.H) <= SMALL:
+            # few rows: every one is a candidate (a degenerate optimum can need rows HiGHS leaves
+            # slack: the arm's P_f has couplings of 1e-13 below its tolerance)
+            cands = list(dict.fromkeys(cands + list(range(len(self.H)))))
         best = None
         first = [tuple(by_y[:self.n])] if by_y else []        # usually the basis itself
         broken = slack.size and float(np.min(slack)) < 0.0
         for size in range(min(self.n, len(cands)), 0, -1):
             for rows in itertools.chain(first if size == min(self.n, len(cands)) else [],
                                         itertools.combinations(cands, size)):
-                ya = _solve([[self.H[i][j] for i in rows] for j in range(self.n)], c)
-                if ya is not None and all(v >= 0 for v in ya):
-                    bound = sum((v * self.h[i] for v, i in zip(ya, rows)), Fraction(0))
-                    best = bound if best is None else min(best, bound)
+                bound = self._basis_bound(c, [int(i) for i in rows])
+                if bound is not None:
+                    if best is None or bound < best[0]:
+                        best = (bound, [int(i) for i in rows])
                     if rows in first and not broken:
                         return best
             if best is not None:
                 return best
         return None
 
-    def support(self, c):
-        """A rigorous upper bound of ``max c^T x`` over the polytope (a Fraction), or None."""
-        c = [F(x) for x in c]
-        res = scipy.optimize.linprog(-np.array([float(x) for x in c]), A_ub=self._Hf, b_ub=self._hf,
-                                     bounds=[(None, None)] * self.n, method="highs")
-        if res.status != 0 or res.ineqlin is None:
+    def _basis_bound(self, c, rows):
+        """``y^T h`` for the exact solution ``y >= 0`` of ``H_rows^T y = c``, or None."""
+        if not rows or len(rows) > self.n or any(not (isinstance(i, int) and 0 <= i < len(self.H)) for i in rows):
             return None
-        y = np.maximum(-np.asarray(res.ineqlin.marginals, dtype=float), 0.0)
-        exact_bound = self._exact_multipliers(c, y, np.asarray(res.ineqlin.residual, dtype=float))
-        if exact_bound is not None:
-            return exact_bound
-        yq = [F(float(v)) for v in y]
-        r = [cj - sum((yq[i] * self.H[i][j] for i in range(len(yq)) if yq[i]), Fraction(0))
-             for j, cj in enumerate(c)]
+        ya = _solve([[self.H[i][j] for i in rows] for j in range(self.n)], c)
+        if ya is None or any(v < 0 for v in ya):
+            return None
+        return sum((v * self.h[i] for v, i in zip(ya, rows)), Fraction(0))
+
+    def _residual_bound(self, c, y):
+        """``y^T h + |r|^T R`` for float multipliers ``y`` (a dict row -> value, taken >= 0) with
+        the exact residual ``r = c - H^T y`` and ``R`` the polytope's coordinate radii (weak
+        duality with the residual bounded on the polytope; Neumaier and Shcherbina 2004), or None
+        when a coordinate with a residual has no radius."""
+        yq = {i: F(float(v)) for i, v in y.items() if float(v) > 0}
+        r = [cj - sum((v * self.H[i][j] for i, v in yq.items()), Fraction(0)) for j, cj in enumerate(c)]
         for j, rj in enumerate(r):
             if rj != 0 and self.radius[j] is None and not self._bounding:
                 self._bound_coordinate(j)
         if any(rj != 0 and self.radius[j] is None for j, rj in enumerate(r)):
             return None
-        return (sum((v * b for v, b in zip(yq, self.h) if v), Fraction(0)) +
+        return (sum((v * self.h[i] for i, v in yq.items()), Fraction(0)) +
                 sum((abs(rj) * self.radius[j] for j, rj in enumerate(r) if rj != 0), Fraction(0)))
+
+    def _verify(self, c, item):
+        """The bound from a recorded item: a basis (row indices, exact multipliers solved here) or
+        float multipliers (``[[row, value], …]``, exact residual); None when it does not verify."""
+        if not isinstance(item, list) or not item:
+            return None
+        if all(isinstance(i, int) and not isinstance(i, bool) for i in item):
+            return self._basis_bound(c, item)
+        try:
+            y = {int(i): float(v) for i, v in item}
+        except (TypeError, ValueError):
+            return None
+        if any(not 0 <= i < len(self.H) or not np.isfinite(v) for i, v in y.items()):
+            return None
+        return self._residual_bound(c, y)
+
+    def support(self, c):
+        """A rigorous upper bound of ``max c^T x`` over the polytope (a Fraction), or None.
+
+        Within a re-check (:mod:`.evidence`) the item the certificate recorded for this call (a
+        basis, or float multipliers) is tried first — verified exactly, no LP solved — and the
+        item behind this bound is recorded.
+        """
+        from .evidence import current
+
+        c = [F(x) for x in c]
+        ev = current() if not self._bounding else None
+        if ev is not None:
+            stored = ev.take("bases")
+            bound = self._verify(c, stored)
+            if bound is not None:
+                ev.record("bases", stored, True)
+                return bound
+        bound, item = self._search(c)
+        if ev is not None:
+            ev.record("bases", item, False)
+        return bound
+
+    def _search(self, c):
+        """``(bound, item)``: the bound from HiGHS's proposal and what it rests on (a basis, or the
+        float multipliers; None without a bound)."""
+        res = scipy.optimize.linprog(-np.array([float(x) for x in c]), A_ub=self._Hf, b_ub=self._hf,
+                                     bounds=[(None, None)] * self.n, method="highs")
+        if res.status != 0 or res.ineqlin is None:
+            return None, None
+        y = np.maximum(-np.asarray(res.ineqlin.marginals, dtype=float), 0.0)
+        exact_bound = self._exact_multipliers(c, y, np.asarray(res.ineqlin.residual, dtype=float))
+        if exact_bound is not None:
+            return exact_bound
+        sparse = {int(i): float(y[i]) for i in np.flatnonzero(y > 0)}
+        bound = self._residual_bound(c, sparse)
+        return bound, (None if bound is None else [[i, v] for i, v in sorted(sparse.items())])
