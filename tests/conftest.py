@@ -1,15 +1,11 @@
-"""Shared fixtures and the hypothesis profile (examples stated per test)."""
-
-import os
+"""Shared fixtures and the hypothesis profiles (:mod:`tests.profiles`: examples stated per test,
+scaled under ``VERIFIEDRMPC_HYPOTHESIS=long``)."""
 
 import pytest
-from hypothesis import HealthCheck, settings
 
-settings.register_profile("default", deadline=None, derandomize=True,
-                          suppress_health_check=[HealthCheck.too_slow])
-settings.register_profile("long", deadline=None, derandomize=False, max_examples=2000,
-                          suppress_health_check=[HealthCheck.too_slow])
-settings.load_profile(os.environ.get("VERIFIEDRMPC_HYPOTHESIS", "default"))
+from tests import profiles
+
+profiles.load()
 
 VALID_PLANT = '''
 name = "test plant"

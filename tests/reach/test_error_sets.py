@@ -13,6 +13,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.profiles import examples
 from verifiedrmpc.reach import error_set, r_bar_bound
 from verifiedrmpc.reach import error_sets as es
 from verifiedrmpc.sets import Box
@@ -83,7 +84,7 @@ def test_error_set_contains_true_errors(get_model, name, form):
         assert _check(model, (lo, hi), _points(model, lo, hi, rng, 40), form, name) == 0
 
 
-@settings(max_examples=30)
+@settings(max_examples=examples(30))
 @given(st.lists(st.floats(-0.7, 0.7), min_size=4, max_size=4), st.floats(0.0, 0.2))
 def test_error_set_property_manipulator(center, width):
     """Hypothesis: 30 boxes of the manipulator, both forms, 20 points each."""

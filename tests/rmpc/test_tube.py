@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 import proofs_checks as pc
 import verifiedrmpc as vr
 from proofs_checks import cp_invariant, tube_invariant
+from tests.profiles import examples
 from verifiedrmpc.plant import plant_from_text
 from verifiedrmpc.rmpc.tube import closed_loop_enclosure, s_star_supports, template_directions, verify_tube
 from verifiedrmpc.sets import HPolytope
@@ -137,7 +138,7 @@ def test_controller_is_chosen_by_the_scheme(di):
     assert type(vr.Controller(design_of("coupled-oscillators"))).__name__ == "Controller"
 
 
-@settings(max_examples=5, deadline=None, derandomize=True)
+@settings(max_examples=examples(5))
 @given(e1=st.sampled_from([0.002, 0.01, 0.02]), e2=st.sampled_from([0.005, 0.02, 0.04]),
        d1=st.sampled_from([0.0, 0.01]), d2=st.sampled_from([0.01, 0.05]),
        q1=st.sampled_from([1, 10, 100]), q2=st.sampled_from([0.1, 1, 10]))

@@ -12,12 +12,13 @@ import sympy
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.profiles import examples
 import verifiedrmpc as vr
 from verifiedrmpc.cli import main
 from verifiedrmpc.rmpc.tune import blocking_rows, configurations, controller_block, tau_values, tune
 
 
-@settings(max_examples=200, deadline=None)
+@settings(max_examples=examples(200))
 @given(st.fractions(min_value="1/1000", max_value="1"), st.fractions(min_value="1", max_value="20"),
        st.integers(2, 6))
 def test_tau_values_cover_the_range_with_exact_rationals(lo, ratio, points):

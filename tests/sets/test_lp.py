@@ -7,12 +7,13 @@ import scipy.optimize
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.profiles import examples
 from verifiedrmpc.sets import Box, HPolytope, Zonotope, lp_max, verified_max, verified_radius
 
 from .brute import exact_vertices, random_polytope
 
 
-@settings(max_examples=40)
+@settings(max_examples=examples(40))
 @given(seed=st.integers(0, 2 ** 31 - 1), n=st.sampled_from([2, 3]))
 def test_verified_bound_is_above_the_exact_optimum_and_close(seed, n):
     """40 random integer-data LPs: the exact optimum (Fraction vertex enumeration) is bracketed."""

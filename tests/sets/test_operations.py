@@ -12,6 +12,7 @@ import scipy.spatial
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.profiles import examples
 from verifiedrmpc.errors import DimensionError, SetError
 from verifiedrmpc.sets import Box, HPolytope, Zonotope
 
@@ -30,7 +31,7 @@ def _random_zonotope(rng, n):
     return Zonotope(rng.uniform(-0.2, 0.2, n), rng.normal(scale=0.3, size=(n, int(rng.integers(1, 5)))))
 
 
-@settings(max_examples=40)
+@settings(max_examples=examples(40))
 @given(seed=seeds, n=dims)
 def test_support_of_minkowski_sum_is_sum_of_supports(seed, n):
     """40 random pairs (H ⊕ H, H ⊕ zonotope, zonotope ⊕ zonotope), 25 directions each."""
@@ -45,7 +46,7 @@ def test_support_of_minkowski_sum_is_sum_of_supports(seed, n):
     np.testing.assert_allclose(P.support(D), brute_support(brute_vertices(P.A, P.b), D), rtol=1e-7, atol=1e-7)
 
 
-@settings(max_examples=40)
+@settings(max_examples=examples(40))
 @given(seed=seeds, n=dims, square=st.booleans())
 def test_support_of_linear_map(seed, n, square):
     """40 random maps (invertible square or singular/non-square): h_{MP}(d) = h_P(M^T d)."""
@@ -64,7 +65,7 @@ def test_support_of_linear_map(seed, n, square):
     np.testing.assert_allclose(Z.linear_map(M).support(D), Z.support(D @ M), rtol=1e-12, atol=1e-12)
 
 
-@settings(max_examples=40)
+@settings(max_examples=examples(40))
 @given(seed=seeds, n=dims)
 def test_pontryagin_difference_is_exact_and_inverts_the_sum(seed, n):
     """40 random pairs: offsets equal b_i - h_Q(A_i) (brute force), and (P ⊖ Q) ⊕ Q ⊆ P."""
@@ -86,7 +87,7 @@ def test_pontryagin_difference_is_exact_and_inverts_the_sum(seed, n):
     assert np.array_equal(inside[clear], ours[clear])
 
 
-@settings(max_examples=40)
+@settings(max_examples=examples(40))
 @given(seed=seeds, n=dims)
 def test_membership_containment_volume_against_hull(seed, n):
     """40 random polytopes: membership vs Delaunay of brute-force vertices, volume vs their hull."""
@@ -107,7 +108,7 @@ def test_membership_containment_volume_against_hull(seed, n):
     np.testing.assert_allclose(P.bounding_box().upper, V.max(axis=0), atol=1e-8)
 
 
-@settings(max_examples=30)
+@settings(max_examples=examples(30))
 @given(seed=seeds, n=dims)
 def test_disjoint_intersections_are_empty(seed, n):
     """30 random pairs of polytopes: separated by a hyperplane (a rigorous separation: the

@@ -4,7 +4,8 @@ no LP, no qhull) and compared across scales after rescaling.
 
 Every property test draws a seed (and a dimension); the problem comes from a NumPy generator with
 that seed, so every run checks the same problems (hypothesis profile: derandomized).  Example
-counts are on each test; each example runs all ``len(SCALES) * len(OFFSETS)`` variants.
+counts are on each test, with a long count for ``VERIFIEDRMPC_HYPOTHESIS=long``
+(:mod:`tests.profiles`); each example runs all ``len(SCALES) * len(OFFSETS)`` variants.
 ``EXACT_CHECKS`` counts the exact-oracle comparisons made (reported at the end of the run).
 """
 
@@ -15,6 +16,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+from tests.profiles import examples
 from verifiedrmpc.sets import (Box, HPolytope, Zonotope, certify_rpi, max_rpi, min_rpi_outer,
                                to_hpolytope)
 
@@ -61,19 +63,11 @@ def _thin_zonotope(rng, n, s, t):
 
 
 # ---------------------------------------------------------------------------- H-polytopes
-@settings(max_examples=4)
+@settings(max_examples=examples(4, long=40))
 @given(seed=seeds, n=dims)
 def test_vertices_volume_and_support_bounds_against_exact_vertices(seed, n):
     """4 random polytopes x 14 variants: vertices (count and position relative to the extent),
     area (2-D, exact shoelace), and verified support bounds bracket the exact support values."""
-    _vertices_volume_and_support_bounds_against_exact_vertices(seed, n)
-
-
-@pytest.mark.slow
-@settings(max_examples=40)
-@given(seed=seeds, n=dims)
-def test_vertices_volume_and_support_bounds_against_exact_vertices_long(seed, n):
-    """The same with 40 examples (run with -m slow)."""
     _vertices_volume_and_support_bounds_against_exact_vertices(seed, n)
 
 
@@ -104,20 +98,12 @@ def _vertices_volume_and_support_bounds_against_exact_vertices(seed, n):
             _check(u - l <= 1e-9 * ext, f"scale {s}: verified bounds wider than 1e-9 of the extent")
 
 
-@settings(max_examples=3)
+@settings(max_examples=examples(3, long=30))
 @given(seed=seeds, n=dims)
 def test_redundancy_removal_keeps_the_exact_set(seed, n):
     """3 polytopes x 14 variants, with redundant rows added (looser copies, scaled copies, far
     rows): the exact vertex set of the reduced polytope equals the original's, and the added rows
     are gone."""
-    _redundancy_removal_keeps_the_exact_set(seed, n)
-
-
-@pytest.mark.slow
-@settings(max_examples=30)
-@given(seed=seeds, n=dims)
-def test_redundancy_removal_keeps_the_exact_set_long(seed, n):
-    """The same with 30 examples (run with -m slow)."""
     _redundancy_removal_keeps_the_exact_set(seed, n)
 
 
@@ -135,7 +121,7 @@ def _redundancy_removal_keeps_the_exact_set(seed, n):
                f"scale {s}: redundancy removal changed the exact set")
 
 
-@settings(max_examples=4)
+@settings(max_examples=examples(4, long=30))
 @given(seed=seeds, n=dims)
 def test_from_vertices_contains_every_point_exactly_and_keeps_thin_hulls(seed, n):
     """4 point clouds x 14 variants x 3 thicknesses (1, 1e-7, 0): every point satisfies every
@@ -146,14 +132,6 @@ def test_from_vertices_contains_every_point_exactly_and_keeps_thin_hulls(seed, n
     normal is tilted by the thickness ``w`` from the thin direction has an offset known to one
     ulp of ``|t|``, which moves its corner by ``u |t| / w``.  The support tolerance adds that
     term (16 u |t| / w of the extent; 0 at the origin and for flat clouds, whose rows are exact)."""
-    _from_vertices_contains_every_point_exactly_and_keeps_thin_hulls(seed, n)
-
-
-@pytest.mark.slow
-@settings(max_examples=30)
-@given(seed=seeds, n=dims)
-def test_from_vertices_contains_every_point_exactly_and_keeps_thin_hulls_long(seed, n):
-    """The same with 30 examples (run with -m slow)."""
     _from_vertices_contains_every_point_exactly_and_keeps_thin_hulls(seed, n)
 
 
@@ -229,7 +207,7 @@ def _zonotope_h_representations(seed, n):
 EXPENSIVE_VARIANTS = (0, 7, 12)
 
 
-@settings(max_examples=3)
+@settings(max_examples=examples(3, long=30))
 @given(seed=seeds, n=dims)
 def test_zonotope_h_representations_against_exact_facets(seed, n):
     """3 thin zonotopes x 14 variants: the outer H-representation contains Z exactly (every
@@ -240,28 +218,12 @@ def test_zonotope_h_representations_against_exact_facets(seed, n):
     _zonotope_h_representations(seed, n)
 
 
-@pytest.mark.slow
-@settings(max_examples=30)
-@given(seed=seeds, n=dims)
-def test_zonotope_h_representations_against_exact_facets_long(seed, n):
-    """The same with 30 examples (run with -m slow)."""
-    _zonotope_h_representations(seed, n)
-
-
-@settings(max_examples=5)
+@settings(max_examples=examples(5, long=40))
 @given(seed=seeds, n=dims)
 def test_zonotope_membership_agrees_with_the_exact_oracle(seed, n):
     """5 thin zonotopes x 14 variants x 12 points near the boundary (inside and outside by
     1e-12 to 1e-3 of the extent, along facet normals): contains_verified agrees with the exact
     brute-force membership on every point (never inconclusive: the exact stage decides)."""
-    _zonotope_membership_agrees_with_the_exact_oracle(seed, n)
-
-
-@pytest.mark.slow
-@settings(max_examples=40)
-@given(seed=seeds, n=dims)
-def test_zonotope_membership_agrees_with_the_exact_oracle_long(seed, n):
-    """The same with 40 examples (run with -m slow)."""
     _zonotope_membership_agrees_with_the_exact_oracle(seed, n)
 
 
@@ -283,21 +245,13 @@ def _zonotope_membership_agrees_with_the_exact_oracle(seed, n):
             _check(status == ("pass" if truth else "fail"), f"scale {s}: {status} for a point with exact membership {truth}")
 
 
-@settings(max_examples=3)
+@settings(max_examples=examples(3, long=30))
 @given(seed=seeds, n=dims)
 def test_pontryagin_difference_and_minkowski_sum_against_exact_supports(seed, n):
     """3 (polytope, zonotope, box) triples x 14 variants: P ⊖ Z and P ⊖ B have offsets at most
     the exact ``b_i - h(A_i)`` and within 1e-12 of the scale below it; P ⊕ B and P ⊕ Z contain
     the exact sum (every row bounds every exact vertex sum); B ⊖ B is the point 0 (flat, not
     empty)."""
-    _pontryagin_difference_and_minkowski_sum_against_exact_supports(seed, n)
-
-
-@pytest.mark.slow
-@settings(max_examples=30)
-@given(seed=seeds, n=dims)
-def test_pontryagin_difference_and_minkowski_sum_against_exact_supports_long(seed, n):
-    """The same with 30 examples (run with -m slow)."""
     _pontryagin_difference_and_minkowski_sum_against_exact_supports(seed, n)
 
 
@@ -391,21 +345,13 @@ def test_scalar_max_rpi_emptiness_matches_the_exact_condition(case):
                 _check(info.certificate["status"] == "pass", f"scale {s}: certificate {info.certificate}")
 
 
-@settings(max_examples=3)
+@settings(max_examples=examples(3, long=20))
 @given(seed=seeds, kind=st.sampled_from(["box", "zonotope", "polytope"]))
 def test_max_rpi_scale_sweep_with_exact_invariance(seed, kind):
     """3 random 2-D problems (Y a box, a thin zonotope or a polytope) x 7 scales: the same
     emptiness decision at every scale, the same set after rescaling (support values, relative
     1e-6), certificate pass, and the exact oracle: every exact vertex of C in Y, Phi v + w in C
     for every vertex w of D."""
-    _max_rpi_scale_sweep_with_exact_invariance(seed, kind)
-
-
-@pytest.mark.slow
-@settings(max_examples=20)
-@given(seed=seeds, kind=st.sampled_from(["box", "zonotope", "polytope"]))
-def test_max_rpi_scale_sweep_with_exact_invariance_long(seed, kind):
-    """The same with 20 examples (run with -m slow)."""
     _max_rpi_scale_sweep_with_exact_invariance(seed, kind)
 
 

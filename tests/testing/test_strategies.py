@@ -13,6 +13,7 @@ import sympy
 from hypothesis import Phase, find, given, settings
 from hypothesis import strategies as st
 
+from tests.profiles import examples
 import verifiedrmpc as vr
 from verifiedrmpc.errors import DimensionError, SetError
 from verifiedrmpc.plant import plant_from_text
@@ -54,7 +55,7 @@ def _inner(spec):
     return np.array([inward(v, True) for v in spec.lower]), np.array([inward(v, False) for v in spec.upper])
 
 
-@settings(max_examples=300)
+@settings(max_examples=examples(300))
 @given(box=boxes(*REGION))
 def test_boxes_are_sub_boxes(box):
     """300 boxes: float arrays with region.lower <= lo <= hi <= region.upper."""
@@ -89,7 +90,7 @@ def test_boxes_reject_a_bad_width():
         boxes([0.0], [1.0], widths=(0.0, 2))
 
 
-@settings(max_examples=200)
+@settings(max_examples=examples(200))
 @given(x=box_points(*REGION))
 def test_box_points_lie_in_the_box(x):
     """200 points inside the box."""
@@ -104,7 +105,7 @@ def test_box_points_reach_every_kind():
 
 
 # ---------------------------------------------------------------------------- plant sets
-@settings(max_examples=100)
+@settings(max_examples=examples(100))
 @given(x=plant_states(EXAMPLE2D), e=estimation_errors(EXAMPLE2D), u=inputs(EXAMPLE2D))
 def test_plant_points_lie_in_the_exact_sets(x, e, u):
     """100 triples: x in X = [-pi/2, pi/2] x [-pi/3, pi/3], e in E, u in U, exactly."""
@@ -124,7 +125,7 @@ def test_plant_points_reach_the_vertices_of_the_float_box_inside(name, strategy)
     _reaches(strategy, lambda p: np.array_equal(p, lo))
 
 
-@settings(max_examples=60)
+@settings(max_examples=examples(60))
 @given(x=plant_states(TRIANGLE_PLANT), x0=plant_states(TRIANGLE_PLANT, region="X0"))
 def test_h_polytope_states_pass_the_exact_test(x, x0):
     """60 states of the triangle X = {x1, x2 >= -1, x1 + x2 <= 1/3} and of X0 (pi/10 bounds)."""
@@ -132,7 +133,7 @@ def test_h_polytope_states_pass_the_exact_test(x, x0):
     assert _in_exact_box(TRIANGLE_PLANT.sets["X0"], x0)
 
 
-@settings(max_examples=60)
+@settings(max_examples=examples(60))
 @given(x=plant_states(EXAMPLE2D, region="X+E"))
 def test_states_of_x_plus_e(x):
     """60 points of X ⊕ E = [-pi/2 - 0.0227, pi/2 + 0.0227] x [-pi/3 - 0.0227, pi/3 + 0.0227]."""
@@ -161,7 +162,7 @@ def test_plants_are_loaded_by_name_and_without_d_the_disturbance_is_zero():
     assert np.array_equal(_reaches(disturbances(EXAMPLE2D), lambda d: True), np.zeros(2))
 
 
-@settings(max_examples=40)
+@settings(max_examples=examples(40))
 @given(data=st.data())
 def test_boxes_of_a_plant_region_feed_the_library(data):
     """40 boxes of X ⊕ E for example2d: vr.enclose accepts each (shape, order)."""

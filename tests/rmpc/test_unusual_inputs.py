@@ -1,4 +1,7 @@
-"""Regressions from the independent review of the reach layer, the controller and the certifier."""
+"""Unusual inputs on the pendulum example (docs/examples/pendulum.toml): a step that gets no
+input, malformed estimates, asymmetric and flat estimation-error sets, an output not zero at the
+origin, a zero state weight, and usage errors of the command line.  Each test pins a bug an
+independent review of the reach layer, the controller and the certifier found."""
 
 from pathlib import Path
 

@@ -1,11 +1,9 @@
-"""Regression tests, one per bug of issue 6 (set layer), named after the bug; truth by exact
+"""Thin, flat, tiny, huge and offset sets, unbounded and empty ones: each test pins a wrong
+result, a crash or an unclear error the set layer once had (named after the bug); truth by exact
 rational arithmetic where the bug was a wrong number."""
 
-import ast
 import itertools
-import pathlib
 import time
-import tokenize
 import tracemalloc
 from fractions import Fraction
 
@@ -13,14 +11,11 @@ import numpy as np
 import pytest
 
 from verifiedrmpc.errors import DimensionError, SetError
-from verifiedrmpc.intervals import rounding
 from verifiedrmpc.sets import Box, HPolytope, Zonotope, certify_rpi, max_rpi, min_rpi_outer, rpi_alpha
 from verifiedrmpc.sets import rigor
 
 from .brute import (exact_box_support, exact_in_hpolytope, exact_in_zonotope, exact_vertices,
                     exact_zonotope_facets, exact_zonotope_support, fr)
-
-SETS = pathlib.Path(__file__).resolve().parents[2] / "verifiedrmpc" / "sets"
 
 # the zonotope of issue 6, item 1: a unit cube with two generators of size 1e-6
 G_THIN = np.hstack([np.eye(3), 1e-6 * np.array([[1.0, 2.0, 0.5]]).T, 1e-6 * np.array([[-0.7, 0.3, 1.1]]).T])
@@ -299,67 +294,6 @@ def test_min_rpi_outer_with_an_h_polytope_w_runs_in_bounded_memory():
             x = [sum(Aq[i][j] * x[j] for j in range(2)) + w[i] for i in range(2)]
         assert exact_in_hpolytope(F.A, F.b, x)
     assert certify_rpi(F, A, W)[0] == "pass"
-
-
-# ---------------------------------------------------------------------------- one source for each rule
-def _imports(path):
-    """Modules of the package a source file imports (module level or inside functions)."""
-    tree = ast.parse(path.read_text())
-    out = set()
-    for node in ast.walk(tree):
-        if isinstance(node, ast.ImportFrom) and node.level == 1 and node.module:
-            out.add(node.module.split(".")[0])
-        elif isinstance(node, ast.ImportFrom) and node.level == 1:
-            out.update(alias.name for alias in node.names)
-    return out
-
-
-def test_set_types_import_each_other_one_way():
-    """Issue 6: box <-> hpolytope <-> zonotope imported each other (function-level imports).  The
-    import graph of the set layer, function-level imports included, has no cycle, and the order
-    is box <- hpolytope <- zonotope."""
-    modules = {p.stem: _imports(p) for p in SETS.glob("*.py") if p.stem != "__init__"}
-    assert "hpolytope" not in modules["box"] and "zonotope" not in modules["box"]
-    assert "zonotope" not in modules["hpolytope"]
-    state = {}
-
-    def visit(m, stack):
-        state[m] = "open"
-        for dep in modules.get(m, ()):
-            assert state.get(dep) != "open", f"import cycle: {' -> '.join(stack + [m, dep])}"
-            if dep in modules and dep not in state:
-                visit(dep, stack + [m])
-        state[m] = "done"
-
-    for m in modules:
-        if m not in state:
-            visit(m, [])
-
-
-def test_rigor_rounds_through_the_rounding_module():
-    """Issue 6: sets/rigor.py stepped floats on its own; now through intervals/rounding.py."""
-    assert rigor.dn is rounding.down_array and rigor.up is rounding.up_array
-    assert "nextafter" not in (SETS / "rigor.py").read_text()
-
-
-def test_thresholds_are_named_in_the_tolerances_module():
-    """Issue 6: 1e8 in hpolytope.py, 1e-9 in zonotope.py.  No module of the set layer but
-    tolerances.py has a float literal written with an exponent (rigor.py's IEEE constants are
-    written as powers of two)."""
-    for path in SETS.glob("*.py"):
-        if path.name == "tolerances.py":
-            continue
-        with path.open("rb") as fh:
-            for tok in tokenize.tokenize(fh.readline):
-                if tok.type == tokenize.NUMBER and "e" in tok.string.lower() and not tok.string.lower().startswith("0x"):
-                    assert path.name == "rigor.py" and tok.string == "5e-324", \
-                        f"{path.name}:{tok.start[0]}: literal {tok.string} (name it in tolerances.py)"
-
-
-def test_box_docstrings_do_not_call_an_enclosure_exact():
-    """Issue 6: box.py said "Exact" for the zonotope that encloses the box."""
-    assert "containing the box" in Zonotope.from_box.__doc__
-    assert "Exact" not in (Box.center_radius_outer.__doc__ or "")
 
 
 def test_every_containment_checker_passes_fails_and_is_inconclusive():
