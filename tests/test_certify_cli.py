@@ -291,7 +291,7 @@ def _interrupt_during_the_runs(monkeypatch):
     """Ctrl-C arriving while the runs execute: run_campaign turns it into CampaignInterrupted."""
     def execute(*args, **kwargs):
         raise KeyboardInterrupt
-    monkeypatch.setattr("verifiedrmpc.sim.campaign._execute_inprocess", execute)
+    monkeypatch.setattr("verifiedrmpc.sim.executors.run_in_process", execute)
 
 
 @pytest.mark.parametrize("previous", [None, '{"verdict": "an older certificate"}\n'], ids=["no file", "older file"])

@@ -15,33 +15,27 @@ state and step, enough for anyone to replay the run (:func:`replay_run`) and re-
 Sampling refutes a claim, it never proves one: a campaign without violations is evidence, not a
 proof.
 
-Runs execute in parallel processes, in-process (``workers=1``), or on a Dask cluster
-(``scheduler=``).  Every executor runs on the design rebuilt from its JSON form (once per worker
-process, per Dask worker thread, or once in-process), the design a certificate records; a fresh
-controller is built for every run, so no solver state crosses from one run to the next.  Results
-are sorted by run index and the statistics hold no timing, so they are identical wherever the
-runs went.  An
-interrupt or a failed run cancels the pending runs and raises (:class:`CampaignInterrupted`,
+This module plans the runs, runs and summarizes one, and gathers the summaries into the
+statistics; :mod:`verifiedrmpc.sim.executors` runs them in parallel processes, in-process
+(``workers=1``), or on a Dask cluster (``scheduler=``).  Every executor runs on the design
+rebuilt from its JSON form (once per worker process, per Dask worker thread, or once
+in-process), the design a certificate records; a fresh controller is built for every run, so
+no solver state crosses from one run to the next.  Results are sorted by run index and the
+statistics hold no timing, so they are identical wherever the runs went.  An interrupt or a
+failed run cancels the pending runs and raises (:class:`CampaignInterrupted`,
 :class:`CampaignError`): partial statistics are never returned as if complete.
 """
 
-import hashlib
-import json
 import math
-import multiprocessing
 import os
-import signal
 import sys
-import threading
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from concurrent.futures.process import BrokenProcessPool
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from ..errors import CampaignError, CampaignInterrupted
-from . import analysis
+from . import analysis, executors
 from .noise import STRATEGIES
 from .simulate import initial_state, run_closed_loop
 
@@ -75,14 +69,6 @@ STATISTICS_KEYS = (
     "input_violations", "lemma3_violations", "nesting_violations",
     "recursive_feasibility_violations", "stability_violations", "stability_entry_steps", "checked",
 )
-
-#: Start method of the worker processes: ``fork`` would copy the parent's threads' locks (tqdm's
-#: monitor, a Dask client) into the children; ``forkserver`` starts them from a clean process.
-_START_METHOD = "forkserver" if "forkserver" in multiprocessing.get_all_start_methods() else "spawn"
-
-#: Seconds to wait for a terminated worker process to exit.
-_JOIN_TIMEOUT_S = 10.0
-
 
 @dataclass(frozen=True)
 class RunSpec:
@@ -263,144 +249,6 @@ def replay_run(witness, design):
                            x0=np.asarray(witness["x0"], dtype=float))
 
 
-# ----------------------------------------------------------------------------- executors
-def _payload(design):
-    """What a worker needs to rebuild the design: its JSON text (with a hash naming it) and the
-    plant (a plant file's design cannot be reloaded by name)."""
-    text = json.dumps(design.to_json())
-    return {"key": hashlib.sha256(text.encode("utf-8")).hexdigest(), "design_json": text, "plant": design.plant}
-
-
-def _design_from_payload(payload):
-    from ..rmpc.offline import Design
-    return Design.from_json(json.loads(payload["design_json"]), plant=payload["plant"])
-
-
-_WORKER = {}
-
-
-def _init_pool_worker(payload, options):
-    """Process-pool initializer: ignore Ctrl-C (the parent handles it and stops the workers),
-    rebuild the design once."""
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    _WORKER["design"] = _design_from_payload(payload)
-    _WORKER["options"] = options
-
-
-def _pool_run(spec, run):
-    return run(spec, _WORKER["design"], _WORKER["options"])
-
-
-_DASK_LOCAL = threading.local()
-
-
-def _dask_run(spec, payload, options, run):
-    """A Dask task: the design is rebuilt once per worker thread (a design's evaluators are not
-    shared between threads) and cached under the payload's hash."""
-    cached = getattr(_DASK_LOCAL, "design", None)
-    if cached is None or cached[0] != payload["key"]:
-        cached = (payload["key"], _design_from_payload(payload))
-        _DASK_LOCAL.design = cached
-    return run(spec, cached[1], options)
-
-
-def _failure(spec, exc, done):
-    return CampaignError(f"campaign run {spec.index} (strategy {spec.strategy}, seed {spec.seed}) failed: "
-                         f"{type(exc).__name__}: {exc}; the pending runs were cancelled",
-                         failed_run=spec, completed_runs=done)
-
-
-def _done_list(results):
-    return [results[i] for i in sorted(results)]
-
-
-def _execute_inprocess(specs, design, options, run, bar, results):
-    design = _design_from_payload(_payload(design))     # the same design the workers rebuild
-    for spec in specs:
-        try:
-            results[spec.index] = run(spec, design, options)
-        except Exception as exc:
-            raise _failure(spec, exc, _done_list(results)) from exc
-        bar.update(1)
-
-
-def _stop_pool(executor):
-    """Cancel the pending runs and stop the worker processes this campaign started (by their
-    process objects; a run in progress is not waited for)."""
-    processes = list((getattr(executor, "_processes", None) or {}).values())
-    executor.shutdown(wait=False, cancel_futures=True)
-    for p in processes:
-        if p.is_alive():
-            p.terminate()
-    for p in processes:
-        p.join(_JOIN_TIMEOUT_S)
-
-
-def _execute_pool(specs, design, options, run, bar, results, workers):
-    context = multiprocessing.get_context(_START_METHOD)
-    executor = ProcessPoolExecutor(max_workers=workers, mp_context=context, initializer=_init_pool_worker,
-                                   initargs=(_payload(design), options))
-    try:
-        futures = {executor.submit(_pool_run, spec, run): spec for spec in specs}
-        for future in as_completed(futures):
-            spec = futures[future]
-            try:
-                results[spec.index] = future.result()
-            except BrokenProcessPool as exc:
-                raise CampaignError(f"a campaign worker process died (run {spec.index}, strategy {spec.strategy}, "
-                                    f"seed {spec.seed}, or another run of the same worker): {exc}; the pending "
-                                    f"runs were cancelled (workers start by {_START_METHOD} and import the main "
-                                    "module: a script must call run_campaign under if __name__ == '__main__')",
-                                    failed_run=spec, completed_runs=_done_list(results)) from exc
-            except Exception as exc:
-                raise _failure(spec, exc, _done_list(results)) from exc
-            bar.update(1)
-    except BaseException:
-        _stop_pool(executor)
-        raise
-    executor.shutdown(wait=True)
-
-
-def _dask_client(scheduler):
-    try:
-        from dask import distributed
-    except ImportError as exc:
-        raise CampaignError("running a campaign on a Dask cluster needs the optional dependency dask[distributed]: "
-                            "install the extra with pip install 'verifiedrmpc[dask]'") from exc
-    if isinstance(scheduler, distributed.Client):
-        return distributed, scheduler, False
-    if not isinstance(scheduler, str):
-        raise TypeError(f"scheduler: expected a Dask scheduler address ('tcp://host:port') or a "
-                        f"dask.distributed.Client, got {type(scheduler).__name__}")
-    try:
-        return distributed, distributed.Client(scheduler), True
-    except (OSError, TimeoutError) as exc:
-        raise CampaignError(f"cannot connect to the Dask scheduler at {scheduler}: {exc}") from exc
-
-
-def _execute_dask(specs, design, options, run, bar, results, scheduler):
-    distributed, client, own = _dask_client(scheduler)
-    futures = []
-    try:
-        shipped = client.scatter(_payload(design), broadcast=True)     # the design goes over once
-        futures = client.map(_dask_run, specs, payload=shipped, options=options, run=run, pure=False)
-        by_key = {f.key: spec for f, spec in zip(futures, specs)}
-        for future in distributed.as_completed(futures):
-            spec = by_key[future.key]
-            try:
-                results[spec.index] = future.result()
-            except Exception as exc:
-                raise _failure(spec, exc, _done_list(results)) from exc
-            bar.update(1)
-    except BaseException:
-        if futures:
-            client.cancel(futures)
-        raise
-    finally:
-        if own:
-            client.close()
-
-
 # ----------------------------------------------------------------------------- the campaign
 def _statistics(specs, summaries, steps, seed, options):
     def total(key):
@@ -523,22 +371,23 @@ def run_campaign(design, runs=100, steps=100, seed=0, workers=None, scheduler=No
                dynamic_ncols=True)
     try:
         if scheduler is not None:
-            _execute_dask(specs, design, options, _run, bar, results, scheduler)
+            executors.run_on_dask(specs, design, options, _run, bar, results, scheduler)
         elif workers == 1:
-            _execute_inprocess(specs, design, options, _run, bar, results)
+            executors.run_in_process(specs, design, options, _run, bar, results)
         else:
-            _execute_pool(specs, design, options, _run, bar, results, workers)
+            executors.run_in_pool(specs, design, options, _run, bar, results, workers)
     except KeyboardInterrupt as exc:
         raise CampaignInterrupted(f"campaign interrupted after {len(results)} of {len(specs)} runs: the pending "
                                   "runs were cancelled and no statistics are returned",
-                                  completed_runs=_done_list(results)) from exc
+                                  completed_runs=executors.in_index_order(results)) from exc
     finally:
         bar.close()
     wall = time.perf_counter() - t0
     if sorted(results) != list(range(len(specs))):      # never report an incomplete campaign
         missing = sorted(set(range(len(specs))) - set(results))
-        raise CampaignError(f"campaign incomplete: runs {missing[:10]} have no result", completed_runs=_done_list(results))
-    summaries = _done_list(results)
+        raise CampaignError(f"campaign incomplete: runs {missing[:10]} have no result",
+                            completed_runs=executors.in_index_order(results))
+    summaries = executors.in_index_order(results)
     return CampaignResult(statistics=_statistics(specs, summaries, specs[0].steps, int(seed), options),
                           witnesses=_first_witnesses(summaries), summaries=summaries,
                           timing=_timing(summaries, wall, workers, where))
