@@ -23,11 +23,10 @@ import numpy as np
 from ..sets import Box
 from .boxes import as_box, box_contains, box_mid
 from .integrate import krawczyk_image
+from .tolerances import (INVERSE_BUDGET, INVERSE_TOL, KRAWCZYK_ABS_REL, KRAWCZYK_INFLATION, KRAWCZYK_TRIAL_FACTOR,
+                         KRAWCZYK_TRIALS, NEWTON_STEP_REL, NEWTON_STEPS, POSITIVE_FLOOR)
 
 __all__ = ["InverseEnclosure", "inverse_box", "inverse_piece", "newton_point"]
-
-_NEWTON_STEPS = 30
-
 
 @dataclass(frozen=True)
 class InverseEnclosure:
@@ -44,7 +43,7 @@ def newton_point(model, z, x0):
     """Float Newton iterate for ``T(x) = z`` from ``x0`` (a construction step only)."""
     n = model.n
     x = np.array(x0, dtype=float)
-    for _ in range(_NEWTON_STEPS):
+    for _ in range(NEWTON_STEPS):
         tlo, thi = model.T.natural(x.tolist(), x.tolist())
         r = 0.5 * (np.array(tlo) + np.array(thi)) - z
         mlo, mhi = model.M.natural(x.tolist(), x.tolist())
@@ -56,7 +55,7 @@ def newton_point(model, z, x0):
         x = x - step
         if not np.all(np.isfinite(x)):
             return None
-        if np.all(np.abs(step) <= 1e-15 * (1 + np.abs(x))):
+        if np.all(np.abs(step) <= NEWTON_STEP_REL * (1 + np.abs(x))):
             break
     return x
 
@@ -76,8 +75,8 @@ def inverse_piece(model, Zlo, Zhi, search, x0):
         return None
     zr = 0.5 * (np.array(Zhi) - np.array(Zlo))
     r = np.abs(C) @ zr
-    r = 1.25 * r + 1e-12 * (1.0 + np.abs(xt))
-    for _ in range(10):
+    r = KRAWCZYK_TRIAL_FACTOR * r + KRAWCZYK_ABS_REL * (1.0 + np.abs(xt))
+    for _ in range(KRAWCZYK_TRIALS):
         Xlo, Xhi = (xt - r).tolist(), (xt + r).tolist()
         K = krawczyk_image(model, Xlo, Xhi, Zlo, Zhi, center=xt.tolist())
         if K is None:
@@ -91,7 +90,7 @@ def inverse_piece(model, Zlo, Zhi, search, x0):
         # sparse systems of equations", 1994): inflating every coordinate alike would widen the
         # coordinates that were already right and spoil the contraction
         spread = np.maximum(np.abs(np.array(Klo) - xt), np.abs(np.array(Khi) - xt))
-        r = 1.1 * spread + 1e-12 * (1.0 + np.abs(xt))
+        r = KRAWCZYK_INFLATION * spread + KRAWCZYK_ABS_REL * (1.0 + np.abs(xt))
     return None
 
 
@@ -108,8 +107,8 @@ def _influence(model, z, x0, search):
         C = np.abs(np.linalg.inv(J))
     except np.linalg.LinAlgError:
         return [1.0] * n
-    scale = np.maximum(np.array(search[1]) - np.array(search[0]), 1e-300)
-    return ((C / scale[:, None]).sum(axis=0) + 1e-300).tolist()
+    scale = np.maximum(np.array(search[1]) - np.array(search[0]), POSITIVE_FLOOR)
+    return ((C / scale[:, None]).sum(axis=0) + POSITIVE_FLOOR).tolist()
 
 
 def _coordinate_influence(model, X, coordinate):
@@ -128,7 +127,7 @@ def _coordinate_influence(model, X, coordinate):
     w = np.abs(C[coordinate]) + G[coordinate] @ np.abs(C)
     if not np.all(np.isfinite(w)):
         return [1.0] * n
-    return (w + 1e-300).tolist()
+    return (w + POSITIVE_FLOOR).tolist()
 
 
 def _split_z(Zlo, Zhi, weight):
@@ -143,7 +142,7 @@ def _split_z(Zlo, Zhi, weight):
 def _extreme(model, Z, search, coordinate, sign, tol, budget, x0):
     """Best-first bound of ``max sign * x_coordinate`` over ``T⁻¹(Z) ∩ search``:
     ``(bound, pieces, converged)`` or a string saying why none was established."""
-    scale = max(search[1][coordinate] - search[0][coordinate], 1e-300)
+    scale = max(search[1][coordinate] - search[0][coordinate], POSITIVE_FLOOR)
     heap = []
     counter = 0
     pending = [Z]
@@ -157,7 +156,7 @@ def _extreme(model, Z, search, coordinate, sign, tol, budget, x0):
             X = inverse_piece(model, Zlo, Zhi, search, x0)
             if X == "outside":
                 # the verified box is too wide for the search box, or the preimage is outside it
-                if all((b - a) <= tol * max(sb - sa, 1e-300)
+                if all((b - a) <= tol * max(sb - sa, POSITIVE_FLOOR)
                        for a, b, sa, sb in zip(Zlo, Zhi, search[0], search[1])):
                     return "a verified preimage leaves the search box (T may not be injective there)"
                 X = None
@@ -178,7 +177,7 @@ def _extreme(model, Z, search, coordinate, sign, tol, budget, x0):
     return "the preimage is empty"
 
 
-def inverse_box(model, Z, search, tol=1e-6, budget=400):
+def inverse_box(model, Z, search, tol=INVERSE_TOL, budget=INVERSE_BUDGET):
     """The interval hull of ``T⁻¹(Z) ∩ search``, enclosed (see the module docstring).
 
     Parameters

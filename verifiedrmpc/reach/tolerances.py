@@ -39,3 +39,29 @@ ONE_BOX_LIMIT = 64
 #: MIMO inner input box (a heuristic: the box is verified afterwards): small, so that the box
 #: first keeps the channels' own proportions, then widens where room is left.
 INNER_BOX_SUM_WEIGHT = 1e-3
+
+# ---------------------------------------------------------------- inverse enclosures (.inverse)
+# Constructions only: Krawczyk's test K(X) ⊆ int X decides whether a box holds the preimage.
+#: Float Newton iterations for T(x) = z, stopped once every step is below NEWTON_STEP_REL of
+#: 1 + |x|: about five ulps, where further iterations cannot improve a double.
+NEWTON_STEPS = 30
+NEWTON_STEP_REL = 1e-15
+#: First trial box of Krawczyk's test about a Newton point: the linearized spread |J⁻¹| r_z times
+#: this (room for the curvature the linearization leaves out) ...
+KRAWCZYK_TRIAL_FACTOR = 1.25
+#: ... then the spread of a failed trial's Krawczyk image times this (Rump's ε-inflation: the
+#: image is the better guess of the preimage's extent; a little more lets it fall inside) ...
+KRAWCZYK_INFLATION = 1.1
+#: ... each plus this fraction of 1 + |x|, so that a point z (zero spread) still gets a box with
+#: an interior; after KRAWCZYK_TRIALS failed trials the z-box is bisected instead.
+KRAWCZYK_ABS_REL = 1e-12
+KRAWCZYK_TRIALS = 10
+#: Defaults of ``inverse_box``: each bound is refined until its piece is narrower than
+#: INVERSE_TOL of the search box, within INVERSE_BUDGET pieces per bound (beyond that the bound
+#: is still sound, only not converged).
+INVERSE_TOL = 1e-6
+INVERSE_BUDGET = 400
+#: Floor that keeps a width or a weight positive where the inverse search divides or ranks by it
+#: (a flat search box, a zero weight): far below any width that matters, and its reciprocal is
+#: still a finite double.
+POSITIVE_FLOOR = 1e-300

@@ -24,6 +24,8 @@ from ..reach.integrate import disturbance_radius, remainder_box, apriori_enclosu
 from ..reach.inverse import newton_point, inverse_box
 from ..reach.model import constant_enclosure
 from ..sets import Box, HPolytope
+from .tolerances import (DISPLACEMENT_DEPTH, IMAGE_BUDGET, PREIMAGE_TOL, WITNESS_GROWTH, WITNESS_RADIUS_REL,
+                         WITNESS_TRIALS)
 
 __all__ = ["set_contains_box", "violation_text", "preimage_hull", "verify_z", "verify_x0", "displacement_bound",
            "image_hull"]
@@ -69,7 +71,7 @@ def violation_text(spec, worst):
     return f"{what} by {worst[1]:.3g}" if isinstance(worst[1], (int, float)) else what
 
 
-def preimage_hull(model, Z, search, tol=1e-7, closed_form=False, budget=256):
+def preimage_hull(model, Z, search, tol=PREIMAGE_TOL, closed_form=False, budget=IMAGE_BUDGET):
     """Box enclosing ``{x ∈ search : T(x) ∈ Z}`` (T injective on ``search``), or ``None`` with the
     reason: ``(Box or None, detail)``.
 
@@ -98,15 +100,15 @@ def _verified_preimage_point(model, z, search):
     x = newton_point(model, np.array(z, dtype=float), [0.5 * (a + b) for a, b in zip(*search)])
     if x is None:
         return None
-    r = 1e-9 * (1.0 + np.abs(x))
-    for _ in range(6):
+    r = WITNESS_RADIUS_REL * (1.0 + np.abs(x))
+    for _ in range(WITNESS_TRIALS):
         X = (list(x - r), list(x + r))
         K = krawczyk_image(model, *X, list(z), list(z), center=list(x))
         if K is None:
             return None
         if all(a < b for a, b in zip(X[0], K[0])) and all(a > b for a, b in zip(X[1], K[1])):
             return K
-        r = 10 * r
+        r = WITNESS_GROWTH * r
     return None
 
 
@@ -128,7 +130,7 @@ def _witness_outside(model, Z, search, spec, coordinate):
             "violation": float(amount)}
 
 
-def verify_z(model, Z, search, X_spec, closed_form=False, tol=1e-7):
+def verify_z(model, Z, search, X_spec, closed_form=False, tol=PREIMAGE_TOL):
     """Rigorous ``T⁻¹(Z) ⊆ X`` (within ``search``): ``{status, detail, witness, omega}``
     (``closed_form`` as in :func:`preimage_hull`)."""
     omega, why = preimage_hull(model, Z, search, tol=tol, closed_form=closed_form)
@@ -149,14 +151,14 @@ def verify_z(model, Z, search, X_spec, closed_form=False, tol=1e-7):
                       "found whose preimage does"}
 
 
-def image_hull(model, lo, hi, budget=256):
+def image_hull(model, lo, hi, budget=IMAGE_BUDGET):
     """Rigorous box ⊇ ``T(box)`` (natural ∩ mean-value, bisected to ``budget`` pieces)."""
     tlo, thi, _ = bound_range(model.T.fn, np.asarray(lo, dtype=float), np.asarray(hi, dtype=float),
                               budget=budget, backend=model.backend)
     return tlo.ravel().tolist(), thi.ravel().tolist()
 
 
-def verify_x0(model, X0, Z, budget=256):
+def verify_x0(model, X0, Z, budget=IMAGE_BUDGET):
     """Rigorous ``T(X0) ⊆ Z``: ``{status, detail, witness}`` (boxes as (lo, hi) float lists)."""
     tlo, thi = image_hull(model, X0[0], X0[1], budget)
     zlo, zhi = Z
@@ -187,7 +189,7 @@ def displacement_bound(model, lo, hi, depth=0):
     h_hi = fraction_enclosure(model.tau)[1]
     B = apriori_enclosure(model, lo, hi, model.U_lo, model.U_hi, h_hi)
     if B is None:
-        if depth >= 8:
+        if depth >= DISPLACEMENT_DEPTH:
             raise ReachError(f"displacement bound: no a-priori enclosure on {lo}..{hi}, tau = {model.tau}")
         j = max(range(len(lo)), key=lambda i: hi[i] - lo[i])
         cut = lo[j] + 0.5 * (hi[j] - lo[j])

@@ -37,8 +37,27 @@ SCALE_BISECTIONS = 30
 #: fraction of P_f's bounding radius (a thin set is not empty, but it must not be zero).
 PF_RADIUS_REL = 1e-12
 #: Bisection tolerance of the preimage enclosure while the search screens candidate Z boxes
-#: (looser than the final verification's, which uses :func:`~.regions.verify_z`'s default).
+#: (looser than the final verification's, PREIMAGE_TOL).
 Z_VERIFY_TOL = 1e-4
+#: The regions (:mod:`.regions`): T⁻¹(Z) ⊆ X is verified with each bound of the preimage's hull
+#: refined until its piece is narrower than this fraction of the search box: tighter than the
+#: search's Z_VERIFY_TOL, since the hull Ω = T⁻¹(Z) kept here is the one every later set of the
+#: design is built on (the check is rigorous at any value, only looser) ...
+PREIMAGE_TOL = 1e-7
+#: ... and the image of a box under T (X0's, and T⁻¹'s in closed form over Z) is bisected into
+#: at most this many pieces (the enclosure is sound at any budget, only looser).
+IMAGE_BUDGET = 256
+#: A witness that T⁻¹(Z) leaves X starts from a box about the Newton preimage of a corner of Z
+#: of radius this fraction of 1 + |x| (far above the Newton point's float error, far below any
+#: width that matters), grown tenfold up to WITNESS_TRIALS times until Krawczyk's test proves
+#: that it holds the preimage; without a witness the result stays inconclusive.
+WITNESS_RADIUS_REL = 1e-9
+WITNESS_GROWTH = 10
+WITNESS_TRIALS = 6
+#: The displacement bound (the intersample excursion) halves a box without an a-priori
+#: enclosure at most this deep along a path (a piece keeps at least 2⁻⁸ of the box's volume)
+#: before it says none was found.
+DISPLACEMENT_DEPTH = 8
 #: The tube scheme's error set S: template lengths T (blocks H_0 (A+BK)^t, t <= T) and offset
 #: inflations δ tried in order until the set is verified (each a construction; the LP check
 #: of every row decides).

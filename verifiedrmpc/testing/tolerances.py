@@ -22,8 +22,11 @@ from ..sim.plant import ERROR_FACTOR as SIM_ERROR_FACTOR  # noqa: E402,F401 (re-
 from ..sim.plant import ERROR_REL as SIM_ERROR_REL  # noqa: E402,F401 (re-exported)
 from ..sim.plant import RTOL as SIM_RTOL  # noqa: E402,F401 (re-exported)
 from ..sim.plant import RTOL_CHECK as SIM_RTOL_CHECK  # noqa: E402,F401 (re-exported)
-#: States between samples compared with the tube of a reach step or of the W audit.
-DENSE_POINTS = 6
+#: States between samples per period compared with the tube of a reach step or of the W audit:
+#: the campaign's own count (:mod:`verifiedrmpc.sim.plant`), one source for both (the suite's
+#: dense-output points cost little beside its two DOP853 runs, and more points can only find
+#: more violations).
+from ..sim.plant import DENSE_POINTS  # noqa: E402,F401 (re-exported)
 
 #: Hypothesis examples per property (``--vr-examples``).
 DEFAULT_EXAMPLES = 10
