@@ -6,25 +6,60 @@ pinned by ``schema.json`` (JSON Schema, draft 2020-12), shipped with the package
 """
 
 import datetime
+import functools
 import hashlib
 import json
 import platform
 import sys
 from importlib import metadata, resources
+from pathlib import Path
 
 from verifiedrmpc.rmpc.serialize import jsonable, set_to_json
 
-__all__ = ["build_certificate", "provenance", "verdict_of", "load_schema", "SET_KEYS"]
+__all__ = ["build_certificate", "provenance", "verdict_of", "load_schema", "source_files", "source_sha256", "SET_KEYS",
+           "SOURCE_DATA"]
 
 SET_KEYS = ("X", "U", "E", "D", "W", "W_sound", "Z", "X0", "E_tilde_max", "W_hat_max", "V_inner_global",
             "Y", "C_p", "P_f", "intersample_tube", "S")
 _PACKAGES = ("numpy", "scipy", "sympy", "mpmath", "highspy", "daqp", "clarabel", "cvxpy", "numba")
 
 
+#: The package data a certificate depends on beside the ``.py`` files, per package (globs relative
+#: to the package's folder): the embedded plants and the certificate's schema (the report's
+#: templates shape only the HTML page, not the certificate).
+SOURCE_DATA = {"verifiedrmpc": ("plant/embedded/*.toml",), "proofs_checks": ("schema.json",)}
+
+
 def load_schema():
     return json.loads((resources.files("proofs_checks") / "schema.json").read_text(encoding="utf-8"))
 
 
+def source_files():
+    """The files of the code that makes a certificate, as ``(path, file)`` sorted by ``path``:
+    every ``.py`` file of the packages ``verifiedrmpc`` and ``proofs_checks`` and their
+    :data:`SOURCE_DATA`; ``path`` is relative to the folder that holds the packages, with ``/``
+    separators (``verifiedrmpc/sets/box.py``)."""
+    import proofs_checks
+    import verifiedrmpc
+    out = {}
+    for package in (verifiedrmpc, proofs_checks):
+        folder = Path(package.__file__).resolve().parent
+        files = list(folder.rglob("*.py"))
+        for pattern in SOURCE_DATA[package.__name__]:
+            files += folder.glob(pattern)
+        for f in files:
+            if f.is_file():
+                out[f"{package.__name__}/{f.relative_to(folder).as_posix()}"] = f
+    return sorted(out.items())
+
+
+@functools.cache
+def source_sha256():
+    """SHA-256 of the code that made a certificate: of the manifest of lines ``<SHA-256 of the
+    file's bytes>  <path>``, one per file of :func:`source_files` in its order (the lines
+    ``sha256sum`` prints; see docs/certificate.md for the command that recomputes it)."""
+    manifest = "".join(f"{hashlib.sha256(f.read_bytes()).hexdigest()}  {path}\n" for path, f in source_files())
+    return hashlib.sha256(manifest.encode("utf-8")).hexdigest()
 
 
 def _version(name):
@@ -35,13 +70,14 @@ def _version(name):
 
 
 def provenance(plant, backend, seed, argv=None):
-    """Versions, the plant text's SHA-256, backend, seed, command line and date, and whether the
-    compiled (Numba) paths ran."""
+    """Versions, the SHA-256 of the package's source (:func:`source_sha256`) and of the plant
+    text, backend, seed, command line and date, and whether the compiled (Numba) paths ran."""
     from verifiedrmpc import __version__
     from verifiedrmpc.intervals import kernel
     from verifiedrmpc.rmpc.qp import DEFAULT_QP_SOLVER
     versions = {name: _version(name) for name in _PACKAGES}
-    return {"verifiedrmpc": __version__, "python": platform.python_version(), "versions": versions,
+    return {"verifiedrmpc": __version__, "source_sha256": source_sha256(), "python": platform.python_version(),
+            "versions": versions,
             "compiled": bool(kernel.ENABLED),
             "lp_solver": f"HiGHS (highspy {versions['highspy']})",
             "qp_solver": f"{DEFAULT_QP_SOLVER} {versions.get(DEFAULT_QP_SOLVER)}",

@@ -5,6 +5,8 @@ import os
 import re
 import subprocess
 import sys
+import tomllib
+from pathlib import Path
 
 import pytest
 
@@ -132,6 +134,12 @@ def test_bare_command_prints_help_and_exits_2(capsys):
 def test_version(capsys):
     assert main(["--version"]) == 0
     assert capsys.readouterr().out == f"verifiedrmpc {vr.__version__}\n"
+
+
+def test_the_package_and_its_metadata_state_one_version():
+    """pyproject.toml's version is the package's ``__version__`` (a bump changes both)."""
+    pyproject = tomllib.loads((Path(__file__).resolve().parents[1] / "pyproject.toml").read_text(encoding="utf-8"))
+    assert pyproject["project"]["version"] == vr.__version__
 
 
 @pytest.mark.parametrize("target, message", [

@@ -15,7 +15,7 @@ from .errors import (CampaignError, CampaignInterrupted, DimensionError, DomainE
                      LinearizationError, NonTerminationError, PlantError, ReachError, SetError, SolverError,
                      SpectralRadiusError, VerifiedRMPCError)
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _LAZY = {
     "load_plant": ".plant", "embedded_plants": ".plant", "Plant": ".plant",

@@ -55,6 +55,17 @@ def _run(cmd):
     return proc.returncode, proc.stdout, proc.stderr, time.perf_counter() - start
 
 
+def stderr_tail(text):
+    """The last 300 characters of a command's standard error for the committed summary, with
+    the paths of this machine (the repository, the Python installation, the home folder) written
+    as ``<repository>``, ``<python>`` and ``~``: a traceback must not put them in the summary."""
+    for path, name in ((ROOT, "<repository>"), (sys.prefix, "<python>"), (sys.base_prefix, "<python>"),
+                       (os.path.expanduser("~"), "~")):
+        if path and path != os.sep:
+            text = text.replace(path, name)
+    return text.strip()[-300:]
+
+
 def plant_text(plant):
     """The text of a gallery plant (a repository path or an embedded name)."""
     path = os.path.join(ROOT, plant) if plant.endswith(".toml") else os.path.join(EMBEDDED, plant + ".toml")
@@ -118,10 +129,10 @@ def run_plant(name, plant, tune_opts, previous=None):
     out = {"name": name, "plant": plant, "commands": {}}
     base = os.path.join("reports", "gallery", name)
     code, stdout, stderr, secs = _run(["derive", plant])
-    out["commands"]["derive"] = {"exit": code, "s": round(secs, 1), "stderr": stderr.strip()[-300:]}
+    out["commands"]["derive"] = {"exit": code, "s": round(secs, 1), "stderr": stderr_tail(stderr)}
     cmd = ["certify", plant, "--json", base + ".json", "--html", base + ".html"] + _campaign(name)
     code, stdout, stderr, secs = _run(cmd)
-    out["commands"]["certify"] = {"exit": code, "s": round(secs, 1), "stderr": stderr.strip()[-300:]}
+    out["commands"]["certify"] = {"exit": code, "s": round(secs, 1), "stderr": stderr_tail(stderr)}
     if code in (0, 1):
         out["as_written"] = certificate_row(os.path.join(ROOT, base + ".json"))
     tcmd = ["tune", plant] + tune_opts
@@ -131,7 +142,7 @@ def run_plant(name, plant, tune_opts, previous=None):
         code, block = out["commands"]["tune"]["exit"], None
     else:
         code, stdout, stderr, secs = _run(tcmd)
-        out["commands"]["tune"] = {"exit": code, "s": round(secs, 1), "stderr": stderr.strip()[-300:],
+        out["commands"]["tune"] = {"exit": code, "s": round(secs, 1), "stderr": stderr_tail(stderr),
                                    "summary": [ln for ln in stdout.splitlines() if ln.startswith("#")]}
         block = tune_block(stdout) if code in (0, 1) else None
         if code == 0 and block:
@@ -140,7 +151,7 @@ def run_plant(name, plant, tune_opts, previous=None):
     if code == 0 and (block or previous is not None):
         cmd = ["certify", tuned, "--json", base + "-tuned.json", "--html", base + "-tuned.html"] + _campaign(name)
         code, stdout, stderr, secs = _run(cmd)
-        out["commands"]["certify_tuned"] = {"exit": code, "s": round(secs, 1), "stderr": stderr.strip()[-300:]}
+        out["commands"]["certify_tuned"] = {"exit": code, "s": round(secs, 1), "stderr": stderr_tail(stderr)}
         if code in (0, 1):
             out["tuned"] = certificate_row(os.path.join(ROOT, base + "-tuned.json"))
     return out

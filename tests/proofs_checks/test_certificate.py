@@ -7,6 +7,7 @@ import json
 import struct
 import sys
 from importlib import metadata, resources
+from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -14,7 +15,7 @@ import pytest
 
 import proofs_checks as pc
 import verifiedrmpc as vr
-from proofs_checks.certificate import SET_KEYS, provenance, verdict_of
+from proofs_checks.certificate import SET_KEYS, provenance, source_files, verdict_of
 from verifiedrmpc.plant import load_plant, plant_from_text
 
 from ..conftest import design_of
@@ -231,6 +232,21 @@ def test_the_certificate_holds_the_designs_doubles_not_rounded_copies(cert):
 # ----------------------------------------------------------------------------- provenance
 def _embedded_text(name):
     return (resources.files("verifiedrmpc.plant") / "embedded" / f"{name}.toml").read_bytes().decode("utf-8")
+
+
+def test_provenance_names_the_source_by_its_hash(cert):
+    """source_sha256 is the SHA-256 of the sha256sum manifest of every .py file of both packages,
+    the embedded plants and the schema, sorted by path (recomputed here from the file tree, not
+    from source_files); the report's templates are not part of it."""
+    root = Path(pc.__file__).resolve().parents[1]
+    files = [*root.glob("verifiedrmpc/**/*.py"), *root.glob("proofs_checks/**/*.py"),
+             *root.glob("verifiedrmpc/plant/embedded/*.toml"), root / "proofs_checks" / "schema.json"]
+    paths = sorted(f.relative_to(root).as_posix() for f in files)
+    manifest = "".join(f"{hashlib.sha256((root / p).read_bytes()).hexdigest()}  {p}\n" for p in paths)
+    assert cert["provenance"]["source_sha256"] == hashlib.sha256(manifest.encode()).hexdigest()
+    listed = [p for p, _ in source_files()]
+    assert listed == paths and "verifiedrmpc/sets/box.py" in listed and "proofs_checks/recheck/__init__.py" in listed
+    assert not any(p.endswith(".j2") for p in listed)
 
 
 def test_provenance_records_versions_plant_hash_seed_and_command(cert):
