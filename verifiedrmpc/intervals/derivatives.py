@@ -24,7 +24,7 @@ from dataclasses import dataclass
 from fractions import Fraction
 
 from ..errors import IntervalError
-from .tape import Tape, _Code
+from .tape import InstructionList, Tape
 
 __all__ = ["Derivatives", "derivative_tape", "forward_tape", "reverse_tape"]
 
@@ -51,7 +51,7 @@ class Derivatives:
         return len(self.tape.code) - self.n_primal
 
 
-class _Builder(_Code):
+class _Builder(InstructionList):
     """Appends instructions to a copy of a tape; symbolic values as in the module docstring."""
 
     def __init__(self, tape):

@@ -27,7 +27,7 @@ import sympy
 
 from ..errors import IntervalError
 
-__all__ = ["Tape", "compile_tape", "describe", "UNARY_FUNCTIONS", "MAX_TAPE_LENGTH"]
+__all__ = ["Tape", "InstructionList", "compile_tape", "describe", "UNARY_FUNCTIONS", "MAX_TAPE_LENGTH"]
 
 UNARY_FUNCTIONS = {
     sympy.exp: "exp", sympy.log: "log", sympy.sin: "sin", sympy.cos: "cos", sympy.tan: "tan",
@@ -66,7 +66,7 @@ def describe(label):
     return str(label)
 
 
-class _Code:
+class InstructionList:
     """A growing list of instructions that reuses identical ones (common subexpressions)."""
 
     def __init__(self, code, memo, next_register, labels):
@@ -93,7 +93,7 @@ class _Code:
         return self.emit("const", -1, value)
 
 
-class _Emitter(_Code):
+class _Emitter(InstructionList):
     def __init__(self, variables):
         super().__init__([], {}, len(variables), list(variables))
         self.index = {v: i for i, v in enumerate(variables)}

@@ -62,8 +62,12 @@ class HPolytope(ConvexSet):
         self._active = None
 
     @classmethod
-    def _with_frame(cls, A, b, frame):
-        """An H-polytope whose frame is already known (exact conversions, hulls of points)."""
+    def with_known_frame(cls, A, b, frame):
+        """The H-polytope ``{x : A x <= b}`` (validated as by the constructor) with its frame
+        (:func:`.lp.polyhedron_frame`) taken as given, not measured by LPs: for sets whose frame
+        their maker knows (exact conversions of boxes and zonotopes, hulls of points).  The frame is
+        trusted: it says whether the set is empty or unbounded and sets the scale of the float
+        tolerances, so only a frame made for exactly these rows may be given."""
         P = cls(A, b)
         P._frame = frame
         return P
@@ -82,7 +86,7 @@ class HPolytope(ConvexSet):
         if not isinstance(box, Box):
             raise SetError(f"HPolytope.from_box: expected a Box, got {type(box).__name__}")
         A, b = box.halfspaces()
-        return cls._with_frame(A, b, box.frame())
+        return cls.with_known_frame(A, b, box.frame())
 
     @classmethod
     def from_vertices(cls, V):
@@ -100,7 +104,7 @@ class HPolytope(ConvexSet):
         if N == 0:
             raise SetError("from_vertices: expected at least one point, got none")
         if np.all(V == V[0]):
-            return cls._with_frame(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([V[0], -V[0]]),
+            return cls.with_known_frame(np.vstack([np.eye(n), -np.eye(n)]), np.concatenate([V[0], -V[0]]),
                                    Frame.of_box(V[0], np.zeros(n)))
         mid, basis, null, ymid, half, Ys = _principal_frame(V)
         r = basis.shape[1]
@@ -123,7 +127,7 @@ class HPolytope(ConvexSet):
         flat_axes = null * float(half.max())
         frame = Frame("bounded", mid + basis @ ymid, np.hstack([axes, flat_axes]), float(half.max()),
                       np.concatenate([np.zeros(r, dtype=bool), np.ones(n - r, dtype=bool)]))
-        return cls._with_frame(normals, offsets, frame)
+        return cls.with_known_frame(normals, offsets, frame)
 
     # ------------------------------------------------------------------ frame and scale
     def frame(self):
@@ -319,7 +323,7 @@ class HPolytope(ConvexSet):
         if not np.all(np.isfinite(b)):
             raise SetError("HPolytope.minkowski_sum: expected verified support bounds of both operands, "
                            "found none for some facet normal (an operand is unbounded or ill-conditioned)")
-        return HPolytope._with_frame(hull.A, b, hull.frame())
+        return HPolytope.with_known_frame(hull.A, b, hull.frame())
 
     def pontryagin_difference(self, other):
         """``{x : x + s in P for all s in S} = {A x <= b - h_S(A_i)}`` with ``h_S`` rounded up (the

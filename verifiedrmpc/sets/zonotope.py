@@ -381,7 +381,7 @@ class Zonotope(ConvexSet):
         rounded up, so the result is the zonotope up to the rounding of its normals."""
         A, _ = self.exact_rows()
         b = np.array([exact.fraction_up(self.support_bounds_exact(exact.fractions_of(a))[1]) for a in A])
-        return HPolytope._with_frame(A, b, self.frame())
+        return HPolytope.with_known_frame(A, b, self.frame())
 
     def to_hpolytope_inner(self, margin=0.0):
         """An H-polytope contained in the zonotope.
@@ -424,7 +424,7 @@ class Zonotope(ConvexSet):
                            f"H-representation, found a flat zonotope (rank {S.rank} in dimension {self.dim}) "
                            "whose hyperplanes have no float normal and offset")
         Bh, bb = B.halfspaces()
-        return HPolytope._with_frame(np.vstack([A, Bh]), np.concatenate([offsets, bb]), self.frame())
+        return HPolytope.with_known_frame(np.vstack([A, Bh]), np.concatenate([offsets, bb]), self.frame())
 
     def volume(self):
         """``2^n sum_S |det G_S|`` over the n-subsets S of generators (exact formula for the
