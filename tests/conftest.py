@@ -64,10 +64,15 @@ def pytest_configure(config):
 
 
 def pytest_terminal_summary(terminalreporter):
-    """Report how many enclosure-contains-true-value checks the run made."""
-    from tests.intervals.checks import COUNT
-    if COUNT["checks"]:
-        terminalreporter.write_line(f"interval soundness checks (enclosure contains 200-bit value): {COUNT['checks']}")
+    """Report how many enclosure-contains-true-value checks and exact-oracle comparisons of the
+    set layer's scale sweeps the run made (here, not in tests/sets/conftest.py: under
+    pytest-xdist the controller loads only this conftest)."""
+    counts = _counters()
+    if counts["sets"]["count"]:
+        terminalreporter.write_line(f"set-layer scale sweeps: {counts['sets']['count']} exact rational checks")
+    if counts["intervals"]["checks"]:
+        terminalreporter.write_line("interval soundness checks (enclosure contains 200-bit value): "
+                                    f"{counts['intervals']['checks']}")
 
 
 _DESIGNS = {}
