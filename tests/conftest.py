@@ -1,15 +1,11 @@
-"""Shared fixtures and the hypothesis profile (examples stated per test)."""
-
-import os
+"""Shared fixtures and the hypothesis profiles (:mod:`tests.profiles`: examples stated per test,
+scaled under ``VERIFIEDRMPC_HYPOTHESIS=long``)."""
 
 import pytest
-from hypothesis import HealthCheck, settings
 
-settings.register_profile("default", deadline=None, derandomize=True,
-                          suppress_health_check=[HealthCheck.too_slow])
-settings.register_profile("long", deadline=None, derandomize=False, max_examples=2000,
-                          suppress_health_check=[HealthCheck.too_slow])
-settings.load_profile(os.environ.get("VERIFIEDRMPC_HYPOTHESIS", "default"))
+from tests import profiles
+
+profiles.load()
 
 VALID_PLANT = '''
 name = "test plant"
@@ -68,10 +64,15 @@ def pytest_configure(config):
 
 
 def pytest_terminal_summary(terminalreporter):
-    """Report how many enclosure-contains-true-value checks the run made."""
-    from tests.intervals.checks import COUNT
-    if COUNT["checks"]:
-        terminalreporter.write_line(f"interval soundness checks (enclosure contains 200-bit value): {COUNT['checks']}")
+    """Report how many enclosure-contains-true-value checks and exact-oracle comparisons of the
+    set layer's scale sweeps the run made (here, not in tests/sets/conftest.py: under
+    pytest-xdist the controller loads only this conftest)."""
+    counts = _counters()
+    if counts["sets"]["count"]:
+        terminalreporter.write_line(f"set-layer scale sweeps: {counts['sets']['count']} exact rational checks")
+    if counts["intervals"]["checks"]:
+        terminalreporter.write_line("interval soundness checks (enclosure contains 200-bit value): "
+                                    f"{counts['intervals']['checks']}")
 
 
 _DESIGNS = {}
