@@ -153,3 +153,25 @@ def test_every_committed_certificate_rechecks_with_exit_0(path, plant):
     proc = subprocess.run([sys.executable, "-m", "proofs_checks.recheck", str(path), *plant],
                           capture_output=True, text=True, cwd=ROOT, timeout=1800)
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-2000:]
+
+
+def test_a_degenerate_optimum_of_a_small_polytope_gets_its_exact_basis():
+    """The arm's P_f couples its coordinates by 1e-13, below HiGHS's tolerance: the float optimum
+    of max x2 leaves the rows of the exact optimal basis slack. Every row of a small polytope is
+    a candidate, so the support is exact, not undecided."""
+    cert = json.loads((ROOT / "reports" / "gallery" / "two-link-arm-tuned.json").read_text())
+    P = Polytope(cert["sets"]["P_f"]["A"], cert["sets"]["P_f"]["b"])
+    H, h = [[sympy.Rational(v) for v in row] for row in P.H], [sympy.Rational(v) for v in P.h]
+    vertices = []
+    for rows in itertools.combinations(range(len(H)), 4):
+        A = sympy.Matrix([H[i] for i in rows])
+        if A.det() != 0:
+            x = A.LUsolve(sympy.Matrix([h[i] for i in rows]))
+            if all(sum(H[i][j] * x[j] for j in range(4)) <= h[i] for i in range(len(H))):
+                vertices.append(x)
+    for j in range(4):
+        for sign in (1, -1):
+            c = [Fraction(sign * int(i == j)) for i in range(4)]
+            bound = P.support(c)
+            exact = max(sign * v[j] for v in vertices)
+            assert bound is not None and bound >= exact and bound - exact <= sympy.Rational(1, 10 ** 12)
