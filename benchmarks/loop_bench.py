@@ -6,9 +6,11 @@ Each ``bench_*`` returns ``{key: metric}`` with metrics ``{"value", "unit", "bas
 above 1 is overestimation (sampling only approaches the true set from inside).
 """
 
+import os
 import re
 import subprocess
 import sys
+import tempfile
 import time
 from importlib import resources
 
@@ -322,8 +324,10 @@ def bench_region(quick=False):
 
 def bench_certify(quick=False):
     """certify_default_s: the command line's default certification (100 runs x 100 steps)."""
-    args = [sys.executable, "-m", "verifiedrmpc", "certify", "--json", "/tmp/vr-bench-cert.json", "--html",
-            "/tmp/vr-bench-cert.html"]
+    folder = tempfile.mkdtemp(prefix="vr-bench-")          # a folder of this run's own
+    cert_path = os.path.join(folder, "cert.json")
+    args = [sys.executable, "-m", "verifiedrmpc", "certify", "--json", cert_path, "--html",
+            os.path.join(folder, "cert.html")]
     if quick:
         args += ["--runs", "8", "--steps", "30"]
     t0 = time.perf_counter()
@@ -335,7 +339,7 @@ def bench_certify(quick=False):
                                                           f"{verdict}; goal <= 120 s")}
     # recheck_s: the independent re-check of that certificate, alone
     t0 = time.perf_counter()
-    rproc = subprocess.run([sys.executable, "-m", "verifiedrmpc", "recheck", "/tmp/vr-bench-cert.json"],
+    rproc = subprocess.run([sys.executable, "-m", "verifiedrmpc", "recheck", cert_path],
                            capture_output=True, text=True)
     rtime = time.perf_counter() - t0
     summary = next((ln for ln in rproc.stdout.splitlines() if ln.startswith("re-checked")), "no summary")
