@@ -255,6 +255,37 @@ def bisect_until(lower, upper, holds, budget, axes=None):
     return result
 
 
+def compile_many(exprs, symbols):
+    """A function ``f(balls) -> [ball, …]`` enclosing every expression of ``exprs``, their common
+    subexpressions (SymPy's ``cse``) evaluated once: the gradient and Hessian entries of one
+    expression share most of their terms."""
+    exprs = [as_expr(e) for e in exprs]
+    if not exprs:
+        return lambda xs: []
+    replacements, reduced = sympy.cse(exprs)
+    names = list(symbols)
+    steps = []
+    for sym, e in replacements:
+        steps.append(compile_expr(e, names))
+        names = names + [sym]
+    outs = [compile_expr(e, names) for e in reduced]
+
+    def run(xs):
+        vals = list(xs)
+        for step in steps:
+            vals.append(step(vals))
+        return [f(vals) for f in outs]
+    return run
+
+
+def _finite_or(first, second):
+    """``first ∩ second`` where they overlap and the result is finite, else ``first``."""
+    if not second.is_finite() or not first.overlaps(second):
+        return first
+    both = first.intersection(second)
+    return both if both.is_finite() else first
+
+
 class Enclosure:
     """Expressions enclosed on boxes by the natural ball extension intersected with the
     mean-value form ``f(c) + ∇f(box) · (box − c)`` (R. E. Moore, *Interval Analysis*, 1966,
@@ -263,28 +294,35 @@ class Enclosure:
 
     def __init__(self, exprs, symbols):
         self.symbols = list(symbols)
-        exprs = [as_expr(e) for e in exprs]
-        self.natural = [compile_expr(e, self.symbols) for e in exprs]
-        self.grad = [[compile_expr(sympy.diff(e, x), self.symbols) for x in self.symbols] for e in exprs]
+        self.exprs = [as_expr(e) for e in exprs]
+        self.k, self.n = len(self.exprs), len(self.symbols)
+        self.values = compile_many(self.exprs, self.symbols)
+        self.gradients = compile_many([sympy.diff(e, x) for e in self.exprs for x in self.symbols], self.symbols)
+
+    @staticmethod
+    def _split(lo, hi):
+        balls = [interval(a, b) for a, b in zip(lo, hi)]
+        c = [(Fraction(a) + Fraction(b)) / 2 for a, b in zip(lo, hi)]
+        dev = [interval(Fraction(a) - ci, Fraction(b) - ci) for a, b, ci in zip(lo, hi, c)]
+        return balls, [exact(v) for v in c], dev
+
+    def _forms(self, lo, hi):
+        """The natural ∩ mean-value enclosures and what they were formed from."""
+        balls, cb, dev = self._split(lo, hi)
+        nat = self.values(balls)
+        if not all(v.is_finite() for v in nat):
+            raise Undecided("an enclosure is not finite on this box")
+        fc, grads = self.values(cb), self.gradients(balls)
+        out = []
+        for k in range(self.k):
+            val = fc[k]
+            for i in range(self.n):
+                val = val + grads[k * self.n + i] * dev[i]
+            out.append(_finite_or(nat[k], val))
+        return out, balls, cb, dev, fc, grads
 
     def __call__(self, lo, hi):
-        balls = [interval(a, b) for a, b in zip(lo, hi)]
-        nat = evaluate(self.natural, balls)
-        c = [(Fraction(a) + Fraction(b)) / 2 for a, b in zip(lo, hi)]
-        cb = [exact(v) for v in c]
-        dev = [interval(Fraction(a) - ci, Fraction(b) - ci) for a, b, ci in zip(lo, hi, c)]
-        out = []
-        for f, g, row in zip(self.natural, nat, self.grad):
-            try:
-                val = evaluate([f], cb)[0]
-                for dfun, d in zip(row, dev):
-                    val = val + evaluate([dfun], balls)[0] * d
-            except Undecided:
-                out.append(g)
-                continue
-            both = g.intersection(val) if g.overlaps(val) else g
-            out.append(both if both.is_finite() else g)
-        return out
+        return self._forms(lo, hi)[0]
 
 
 class SecondOrder(Enclosure):
@@ -297,35 +335,25 @@ class SecondOrder(Enclosure):
 
     def __init__(self, exprs, symbols, second=None):
         super().__init__(exprs, symbols)
-        exprs = [as_expr(e) for e in exprs]
-        self.s = list(range(len(self.symbols))) if second is None else list(second)
-        ss = [self.symbols[i] for i in self.s]
-        # the symmetric Hessian in s, its upper triangle
-        self.hess = [{(a, b): compile_expr(sympy.diff(e, ss[a], ss[b]), self.symbols)
-                      for a in range(len(ss)) for b in range(a, len(ss))} for e in exprs]
+        self.s = list(range(self.n)) if second is None else list(second)
+        # the symmetric Hessian in s, its upper triangle, per expression
+        self.pairs = [(a, b) for ai, a in enumerate(self.s) for b in self.s[ai:]]
+        self.hessians = compile_many([sympy.diff(e, self.symbols[a], self.symbols[b])
+                                      for e in self.exprs for a, b in self.pairs], self.symbols)
 
     def __call__(self, lo, hi):
-        first = super().__call__(lo, hi)
-        balls = [interval(a, b) for a, b in zip(lo, hi)]
-        c = [(Fraction(a) + Fraction(b)) / 2 for a, b in zip(lo, hi)]
-        cb = [exact(v) for v in c]
-        dev = [interval(Fraction(a) - ci, Fraction(b) - ci) for a, b, ci in zip(lo, hi, c)]
+        first, balls, cb, dev, fc, g_b = self._forms(lo, hi)
+        g_c = self.gradients(cb) if len(self.s) else g_b
+        H = self.hessians(balls)
         in_s = set(self.s)
         out = []
-        for k, (f, row, H) in enumerate(zip(self.natural, self.grad, self.hess)):
-            try:
-                val = evaluate([f], cb)[0]
-                for i, (dfun, d) in enumerate(zip(row, dev)):
-                    val = val + evaluate([dfun], cb if i in in_s else balls)[0] * d
-                quad = exact(0)
-                for (a, b), h in H.items():
-                    term = evaluate([h], balls)[0] * dev[self.s[a]] * dev[self.s[b]]
-                    quad = quad + (term if a == b else 2 * term)
-                val = val + quad / 2
-            except Undecided:
-                out.append(first[k])
-                continue
-            g = first[k]
-            both = g.intersection(val) if g.overlaps(val) and val.is_finite() else g
-            out.append(both)
+        for k in range(self.k):
+            val = fc[k]
+            for i in range(self.n):
+                val = val + (g_c if i in in_s else g_b)[k * self.n + i] * dev[i]
+            quad = exact(0)
+            for p, (a, b) in enumerate(self.pairs):
+                term = H[k * len(self.pairs) + p] * dev[a] * dev[b]
+                quad = quad + (term if a == b else 2 * term)
+            out.append(_finite_or(first[k], val + quad / 2))
         return out

@@ -418,6 +418,6 @@ def w_sound(ctx):
     if status != "proven":
         return NOT, f"W ⊇ the sampled-data mismatch over Ω' × E × U not decided within {W_BUDGET} pieces"
     return CONFIRMED, (f"W contains the one-period mismatch over Ω' × E × U ({pieces_text(pieces)} of Ω' × U; "
-                       "Taylor in s to order 2, second-order Taylor forms in (x, u, e), the applied input's rounding included)")
+                       "Taylor in s to order 2, a second-order Taylor form in (x, u) where the mean-value form does not decide, the applied input's rounding included)")
 
 
