@@ -262,9 +262,9 @@ def test_forward_and_reverse_mode_give_the_same_partial_derivatives(label, expr,
 
 
 def test_zero_times_the_whole_line_is_zero_not_nan():
-    from verifiedrmpc.intervals import fast
+    from verifiedrmpc.intervals import batch, fast
     with np.errstate(invalid="ignore"):             # as the evaluator runs it
-        lo, hi = fast.b_mul(np.array([0.0]), np.array([0.0]), np.array([-np.inf]), np.array([np.inf]))
+        lo, hi = batch.b_mul(np.array([0.0]), np.array([0.0]), np.array([-np.inf]), np.array([np.inf]))
     assert lo[0] <= 0.0 <= hi[0] and not np.isnan(lo[0]) and not np.isnan(hi[0])
     slo, shi = fast.s_mul((0.0, 0.0), (-np.inf, np.inf))
     assert slo <= 0.0 <= shi and slo == slo and shi == shi

@@ -4,6 +4,7 @@ Their soundness rests on this equality: the Python programs are what the soundne
 this package check against 200-bit values (they now run through the compiled path too).
 """
 
+import glob
 import math
 import os
 import subprocess
@@ -131,22 +132,56 @@ def test_the_kernel_can_be_switched_off():
     assert out.stdout.split() == ["False", "True"]
 
 
-def test_the_compiled_constants_are_those_of_the_python_code():
-    """Numba freezes globals: the compiled modules write their constants out and compare them."""
-    from verifiedrmpc.reach import compiled
-    assert kernel.CONSTANTS_MATCH and compiled.TOLERANCES_MATCH
+def test_the_cache_is_keyed_by_every_compiled_source(tmp_path, monkeypatch):
+    """Numba checks a cached function against its own file only (numba#1833): the cache directory
+    is named after a hash of every file the compiled code comes from, so an edit of a constant in
+    a module the compiled code merely reads (here the reach tolerances) moves it."""
+    import shutil
+
+    from verifiedrmpc.intervals import jit
+    files = {os.path.relpath(f, jit._PACKAGE) for f in jit.source_files()}
+    for f in ("intervals/scalar.py", "intervals/kernel.py", "intervals/rounding.py", "intervals/jit.py",
+              "reach/compiled.py", "reach/tolerances.py", "rmpc/compiled.py", "sets/rigor.py"):
+        assert f in files, f
+    assert os.path.basename(jit.CACHE_DIR) == "numba-" + jit.source_hash()
+    copy = tmp_path / "verifiedrmpc"
+    shutil.copytree(jit._PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(jit, "_PACKAGE", str(copy))
+    before = jit.source_hash()
+    path = copy / "reach" / "tolerances.py"
+    path.write_text(path.read_text().replace("PICARD_TIGHTEN = 2", "PICARD_TIGHTEN = 3"))
+    edited = jit.source_hash()
+    assert edited != before
+    (copy / "report" / "__init__.py").write_text("# not compiled code\n")
+    assert jit.source_hash() == edited                 # a file the compiled code does not come from
+
+
+def test_every_compiled_function_lives_in_a_listed_module():
+    """A module that compiles code but is missing from COMPILED_MODULES would escape the cache key."""
+    from verifiedrmpc.intervals import jit
+    root = jit._PACKAGE
+    for path in glob.glob(os.path.join(root, "**", "*.py"), recursive=True):
+        rel = os.path.relpath(path, root)
+        with open(path, encoding="utf-8") as f:
+            text = f.read()
+        if rel != "intervals/jit.py" and ("@compiled" in text or "@jitable" in text or "@jit.jitable" in text):
+            assert rel in jit.COMPILED_MODULES, rel
 
 
 def test_the_bit_pattern_steps_are_nextafter():
-    """kernel._up / _dn on 20,000 doubles of every magnitude, signed zeros, subnormals, ±inf, NaN."""
+    """The compiled outward step (kernel.step_up / step_dn compiled) on 20,000 doubles of every
+    magnitude, signed zeros, subnormals, ±inf, NaN, against math.nextafter."""
+    from verifiedrmpc.intervals import jit
     rng = np.random.default_rng(9)
     xs = list(rng.normal(size=20000) * 10.0 ** rng.integers(-320, 308, 20000))
     xs += [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, -2.2250738585072014e-308, 1.0, -1.0,
            1.7976931348623157e308, -1.7976931348623157e308, math.inf, -math.inf]
+    up = jit.compiled(kernel.step_up.py_func if hasattr(kernel.step_up, "py_func") else kernel.step_up)
+    dn = jit.compiled(kernel.step_dn.py_func if hasattr(kernel.step_dn, "py_func") else kernel.step_dn)
     for x in xs:
-        assert repr(kernel._up(x)) == repr(math.nextafter(x, math.inf)), x
-        assert repr(kernel._dn(x)) == repr(math.nextafter(x, -math.inf)), x
-    assert math.isnan(kernel._up(math.nan)) and math.isnan(kernel._dn(math.nan))
+        assert repr(up(x)) == repr(math.nextafter(x, math.inf)), x
+        assert repr(dn(x)) == repr(math.nextafter(x, -math.inf)), x
+    assert math.isnan(up(math.nan)) and math.isnan(dn(math.nan))
 
 
 def test_a_failing_compiled_path_hands_over_with_a_warning(monkeypatch):

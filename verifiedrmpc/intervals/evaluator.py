@@ -37,9 +37,9 @@ import numpy as np
 import sympy
 
 from ..errors import DimensionError, DomainError, IntervalError
-from . import fast, kernel
+from . import batch, fast, kernel
 from .derivatives import derivative_tape
-from .fast import OutsideDomain
+from .domains import OutsideDomain
 from .reference import IV, lower, ref_const, ref_op, upper
 from .rounding import (INF, down_array, fraction_enclosure, fraction_magnitude_up, mpf_down, mpf_up, step,
                        up_array)
@@ -740,7 +740,7 @@ class IntervalFunction:
                     continue
                 if isinstance(v, tuple):
                     cl, ch = fraction_enclosure(v[0])
-                    a, b = fast.b_mul(cl, ch, np.asarray(L[v[1]], dtype=float), np.asarray(H[v[1]], dtype=float))
+                    a, b = batch.b_mul(cl, ch, np.asarray(L[v[1]], dtype=float), np.asarray(H[v[1]], dtype=float))
                 else:
                     a, b = fraction_enclosure(v)
                 out_lo[:, e] = a

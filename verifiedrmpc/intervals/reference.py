@@ -30,7 +30,7 @@ import mpmath
 from mpmath import libmp
 from mpmath.ctx_iv import MPIntervalContext
 
-from .fast import NEEDS, OutsideDomain
+from .domains import NEEDS, OutsideDomain
 from .rounding import MAXF
 
 __all__ = ["IV", "REFERENCE_PREC", "REF_OPS", "ref_const", "ref_interval", "ref_op", "lower", "upper",

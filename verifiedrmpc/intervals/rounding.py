@@ -5,11 +5,13 @@ binary64 with round-to-nearest (the default, never changed here): the computed r
 correctly rounded operation lies within half an ulp of the true value, so one ``nextafter``
 step away from it bounds the true value on that side.
 
-``step`` is that primitive itself (``math.nextafter``, a C function): ``step(x, -INF)`` is the
-largest double below ``x``, ``step(x, INF)`` the smallest above.  The one-box interval
-operations, which run once per instruction of a program, bind it to a local name instead of
-calling :func:`down` / :func:`up` (a Python-level call each); the batch operations use
-:func:`down_array` / :func:`up_array`.
+``step`` is that primitive itself (``math.nextafter``, a C function, behind an object of its
+own): ``step(x, -INF)`` is the largest double below ``x``, ``step(x, INF)`` the smallest above.
+The scalar interval operations (:mod:`.scalar`), which run once per instruction of a program,
+call it directly instead of :func:`down` / :func:`up` (a Python-level call each); in compiled
+code :mod:`.jit` replaces it by a bit-pattern step that gives the same double (the doubles of
+one sign are ordered as their bit patterns; the test-suite compares both on every kind of
+double).  The batch operations use :func:`down_array` / :func:`up_array`.
 
 Exact sums.  A sum or difference of two doubles is exact when an operand is ``0``, and when it
 rounds to ``0`` (with gradual underflow, ``a + b`` rounds to zero only when ``a = -b``); such a
@@ -18,6 +20,7 @@ matters for domain decisions: ``sqrt(x - 1)`` on ``x in [1, 2]`` must see the ar
 ``[0, 1]``, not ``[-5e-324, 1]``, and ``acos(1 - x**2)`` the argument ``[..., 1]``.
 """
 
+import functools
 import math
 from fractions import Fraction
 
@@ -31,7 +34,7 @@ __all__ = ["INF", "MAXF", "step", "down", "up", "down_array", "up_array", "sum_d
 
 INF = math.inf
 MAXF = float(np.finfo(float).max)
-step = math.nextafter
+step = functools.partial(math.nextafter)   # an object of its own: compiled code overloads it
 down = lambda x: step(x, -INF)  # noqa: E731 - a plain callable for the non-hot uses
 up = lambda x: step(x, INF)  # noqa: E731
 _np_step = np.nextafter

@@ -38,8 +38,9 @@ import numpy as np
 
 from ..errors import ReachError
 from ..intervals.rounding import down, fraction_enclosure, up
+from ..intervals.scalar import mul_stepped
 from ..sets import Box
-from .boxes import as_box, box_add, box_hull, box_intersect, imul, point_box
+from .boxes import as_box, box_add, box_hull, box_intersect, point_box
 from .integrate import (add_kernel_product, apriori_enclosure, disturbance_radius, interval_matvec,
                         kernel_integrals, remainder_box, step_lists)
 from .tolerances import TIME_PIECES, U_ROUNDING_REL
@@ -238,13 +239,13 @@ def w_mismatch_at(model, x, e, u):
             a_lo, a_hi = A[i][j]
             if a_hi == 0.0 and a_lo == 0.0:
                 continue
-            p = imul(a_lo, a_hi, z0[0][j], z0[1][j])
+            p = mul_stepped(a_lo, a_hi, z0[0][j], z0[1][j])
             lo[i], hi[i] = down(lo[i] - p[1]), up(hi[i] - p[0])
         for j in range(m):
             b_lo, b_hi = Bm[i][j]
             if b_hi == 0.0 and b_lo == 0.0:
                 continue
-            p = imul(b_lo, b_hi, v[0][j], v[1][j])
+            p = mul_stepped(b_lo, b_hi, v[0][j], v[1][j])
             lo[i], hi[i] = down(lo[i] - p[1]), up(hi[i] - p[0])
     return lo, hi
 

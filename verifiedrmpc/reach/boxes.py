@@ -2,7 +2,11 @@
 
 The reach layer works on one box at a time in its hot path, so boxes are plain Python lists
 here (NumPy's per-call overhead dominates for four coordinates).  Every operation rounds
-outward through :mod:`verifiedrmpc.intervals.rounding`; none of them validates its input.
+outward through :mod:`verifiedrmpc.intervals.rounding`; none of them validates its input.  The
+scalar interval operations on such boxes' coordinates are those of
+:mod:`verifiedrmpc.intervals.scalar` (the box arithmetic here steps every bound, as
+:func:`~verifiedrmpc.intervals.scalar.mul_stepped` and
+:func:`~verifiedrmpc.intervals.scalar.add_stepped` do).
 """
 
 import math
@@ -10,47 +14,8 @@ import math
 from ..errors import DimensionError, SetError
 from ..intervals.rounding import down, up
 
-__all__ = ["imul", "iadd", "isqr", "exp_upper", "as_box", "box_add", "box_sub", "box_hull", "box_intersect", "box_contains",
+__all__ = ["as_box", "box_add", "box_sub", "box_hull", "box_intersect", "box_contains",
            "box_scale_time", "box_mid", "box_rad", "box_width", "box_inflate", "point_box"]
-
-
-def imul(al, ah, bl, bh):
-    """``[al, ah] · [bl, bh]`` outward (finite operands; a NaN from 0 · inf widens to the line)."""
-    p1, p2, p3, p4 = al * bl, al * bh, ah * bl, ah * bh
-    lo = min(p1, p2, p3, p4)
-    hi = max(p1, p2, p3, p4)
-    if lo != lo or hi != hi:
-        return -math.inf, math.inf
-    return down(lo), up(hi)
-
-
-def iadd(al, ah, bl, bh):
-    """``[al, ah] + [bl, bh]`` outward."""
-    return down(al + bl), up(ah + bh)
-
-
-def isqr(al, ah):
-    """``{x² : x ∈ [al, ah]}`` outward."""
-    if al >= 0:
-        return max(down(al * al), 0.0), up(ah * ah)
-    if ah <= 0:
-        return max(down(ah * ah), 0.0), up(al * al)
-    m = max(-al, ah)
-    return 0.0, up(m * m)
-
-
-#: Relative widening of ``math.exp`` values: four times the 2^-50 accuracy assumed of libm, the
-#: same assumption (and margin) as the fast interval backend's transcendental functions.
-_EXP_MARGIN = 2.0 ** -48
-
-
-def exp_upper(x):
-    """An upper bound of ``e^x`` (libm's value widened by ``_EXP_MARGIN`` relative, stepped up)."""
-    try:
-        y = math.exp(x)
-    except OverflowError:
-        return math.inf
-    return up(up(y * (1.0 + _EXP_MARGIN)) + 5e-324)
 
 
 def as_box(box, n=None, name="box"):

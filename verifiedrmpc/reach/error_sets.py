@@ -19,17 +19,16 @@ contains 0 because ``0 ∈ E`` and the residual vanishes at ``e = 0``.
 
 import numpy as np
 
-from ..intervals import fast
+from ..intervals import batch
+from ..intervals.scalar import add_stepped, mul_stepped, sqr
 from ..intervals.rounding import down, down_array, up, up_array
 from ..sets import rigor
 from ..sets import Box, Zonotope
 from . import compiled
-from .boxes import as_box, box_add, box_intersect, iadd, imul, isqr
+from .boxes import as_box, box_add, box_intersect
 from .tolerances import ONE_BOX_LIMIT, R_BAR_REL
 
 __all__ = ["error_set", "error_set_lists", "r_bar_bound", "error_sets_batch", "support_bounds_batch", "zonotope_of"]
-
-_mul, _add = imul, iadd
 
 
 def _linear_term(Mlo, Mhi, Elo, Ehi, n, offset=None):
@@ -44,8 +43,8 @@ def _linear_term(Mlo, Mhi, Elo, Ehi, n, offset=None):
                 a, b = down(a - o), up(b - o)
             if a == 0.0 and b == 0.0:
                 continue
-            p, q = _mul(a, b, Elo[j], Ehi[j])
-            lo, hi = _add(lo, hi, p, q)
+            p, q, _ = mul_stepped(a, b, Elo[j], Ehi[j])
+            lo, hi, _ = add_stepped(lo, hi, p, q)
         out_lo.append(lo)
         out_hi.append(hi)
     return out_lo, out_hi
@@ -54,7 +53,7 @@ def _linear_term(Mlo, Mhi, Elo, Ehi, n, offset=None):
 def _quadratic_term(Hlo, Hhi, Elo, Ehi, n):
     """``½ eᵀ H_i e`` over ``e ∈ E`` and ``H_i`` in the interval Hessian, per row i, outward:
     ``½ Σ_j H_jj e_j² + Σ_{j<l} H_jl e_j e_l``."""
-    sq = [isqr(Elo[j], Ehi[j]) for j in range(n)]
+    sq = [sqr(Elo[j], Ehi[j])[:2] for j in range(n)]
     out_lo, out_hi = [], []
     for i in range(n):
         lo = hi = 0.0
@@ -62,15 +61,15 @@ def _quadratic_term(Hlo, Hhi, Elo, Ehi, n):
         for j in range(n):
             a, b = Hlo[base + j * n + j], Hhi[base + j * n + j]
             if not (a == 0.0 and b == 0.0):
-                p, q = _mul(a, b, *sq[j])
-                lo, hi = _add(lo, hi, down(0.5 * p), up(0.5 * q))     # halving is exact but for subnormals
+                p, q, _ = mul_stepped(a, b, *sq[j])
+                lo, hi, _ = add_stepped(lo, hi, down(0.5 * p), up(0.5 * q))     # halving is exact but for subnormals
             for l in range(j + 1, n):
                 a, b = Hlo[base + j * n + l], Hhi[base + j * n + l]
                 if a == 0.0 and b == 0.0:
                     continue
-                el = _mul(Elo[j], Ehi[j], Elo[l], Ehi[l])
-                p, q = _mul(a, b, *el)
-                lo, hi = _add(lo, hi, p, q)
+                el_lo, el_hi, _ = mul_stepped(Elo[j], Ehi[j], Elo[l], Ehi[l])
+                p, q, _ = mul_stepped(a, b, el_lo, el_hi)
+                lo, hi, _ = add_stepped(lo, hi, p, q)
         out_lo.append(lo)
         out_hi.append(hi)
     return out_lo, out_hi
@@ -175,16 +174,16 @@ def error_sets_batch(model, lo, hi, r_bar=None):
 
     def linear(Mlo, Mhi):
         dlo, dhi = down_array(Mlo - Mc), up_array(Mhi - Mc)
-        plo, phi = fast.b_mul(dlo, dhi, Elo[None, None, :], Ehi[None, None, :])
+        plo, phi = batch.b_mul(dlo, dhi, Elo[None, None, :], Ehi[None, None, :])
         return rigor.sum_enclosure(plo, axis=2)[0], rigor.sum_enclosure(phi, axis=2)[1]
 
     # 1/2 e^T H_i e: squares on the diagonal, products off it (H symmetric: both halves counted)
-    EElo, EEhi = fast.b_mul(Elo[:, None], Ehi[:, None], Elo[None, :], Ehi[None, :])
-    sqlo, sqhi = fast.b_sqr(Elo, Ehi)
+    EElo, EEhi = batch.b_mul(Elo[:, None], Ehi[:, None], Elo[None, :], Ehi[None, :])
+    sqlo, sqhi = batch.b_sqr(Elo, Ehi)
     idx = np.arange(n)
     EElo[idx, idx], EEhi[idx, idx] = sqlo, sqhi
     Hlo, Hhi = hlo.reshape(k, n, n, n), hhi.reshape(k, n, n, n)
-    qlo, qhi = fast.b_mul(Hlo, Hhi, EElo[None, None], EEhi[None, None])
+    qlo, qhi = batch.b_mul(Hlo, Hhi, EElo[None, None], EEhi[None, None])
     qlo = rigor.sum_enclosure(qlo.reshape(k, n, n * n), axis=2)[0]
     qhi = rigor.sum_enclosure(qhi.reshape(k, n, n * n), axis=2)[1]
     qlo, qhi = down_array(0.5 * qlo), up_array(0.5 * qhi)

@@ -39,8 +39,9 @@ from ..intervals.rounding import down, fraction_enclosure, up
 from ..sets import Box
 from ..sets import rigor
 from . import compiled
+from ..intervals.scalar import add_stepped, exp_upper, mul_stepped
 from .boxes import (as_box, box_add, box_contains, box_hull, box_inflate, box_intersect, box_mid,
-                    box_scale_time, exp_upper, iadd, imul)
+                    box_scale_time)
 from .tolerances import (INFLATION_ABS_REL, INFLATION_REL, KRAWCZYK_ITERATIONS, MAX_SUBSTEPS,
                          PICARD_ITERATIONS, PICARD_TIGHTEN, REMAINDER_SHARE, TIME_PIECES)
 
@@ -225,7 +226,6 @@ def add_kernel_product(zlo, zhi, K, qlo, qhi, n, m):
 
 def interval_matvec(Alo, Ahi, xlo, xhi, rows, cols):
     """Interval matrix (flat row-major lists) times an interval vector, outward."""
-    mul, add = imul, iadd
     out_lo, out_hi = [], []
     for i in range(rows):
         lo = hi = 0.0
@@ -233,8 +233,8 @@ def interval_matvec(Alo, Ahi, xlo, xhi, rows, cols):
             a_lo, a_hi = Alo[i * cols + j], Ahi[i * cols + j]
             if a_lo == 0.0 and a_hi == 0.0:
                 continue
-            p_lo, p_hi = mul(a_lo, a_hi, xlo[j], xhi[j])
-            lo, hi = add(lo, hi, p_lo, p_hi)
+            p_lo, p_hi, _ = mul_stepped(a_lo, a_hi, xlo[j], xhi[j])
+            lo, hi, _ = add_stepped(lo, hi, p_lo, p_hi)
         out_lo.append(lo)
         out_hi.append(hi)
     return out_lo, out_hi

@@ -1,0 +1,173 @@
+"""Numba support for every compiled module of the package: the decorators and the on-disk cache.
+
+Two decorators:
+
+* :func:`jitable` marks a function that runs interpreted when called from Python and is compiled
+  into any compiled function that calls it (``numba.extending.register_jitable``): the scalar
+  interval operations of :mod:`.scalar` are written once this way.
+* :func:`compiled` compiles an entry point (``numba.njit``, no ``fastmath``: IEEE 754 binary64,
+  round to nearest, no contraction of ``a * b + c`` into a fused multiply-add), cached on disk.
+
+Without Numba both return the function unchanged (everything then runs interpreted).
+
+The outward step :data:`.rounding.step` (``math.nextafter``) is replaced in compiled code by a
+bit-pattern step: Numba's own ``math.nextafter`` is a call into the C library, several times
+slower than the two comparisons and one integer increment below, and gives the same double.
+
+The cache directory
+-------------------
+Numba checks a cached function against its own source file only: an edit of a function it
+calls, or of a constant it reads, in another file leaves a stale machine code in use (numba
+issue #1833).  The cache used here therefore lives in a directory named after a hash of every
+file the compiled code comes from -- the modules of :data:`COMPILED_MODULES` and every module
+of the package they import from, transitively -- so that an edit of any of them starts from an
+empty cache.  The directory is given to Numba while a function is decorated (Numba fixes a
+function's cache location then) and Numba's setting is restored right after, so other code of
+the process keeps its own cache location.  It is ``NUMBA_CACHE_DIR`` (if set) or the package's
+``__pycache__``, then ``numba-<hash>``.
+"""
+
+import ast
+import glob
+import hashlib
+import os
+
+from .rounding import step
+
+try:                                   # pragma: no cover - exercised by the installation
+    import numba
+except ImportError:                    # pragma: no cover
+    numba = None
+
+__all__ = ["numba", "jitable", "compiled", "COMPILED_MODULES", "source_files", "source_hash", "CACHE_DIR",
+           "cache_is_warm"]
+
+_PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+#: The modules that hold compiled code (paths inside the package).
+COMPILED_MODULES = ("intervals/scalar.py", "intervals/kernel.py", "reach/compiled.py", "rmpc/compiled.py")
+
+
+def _imports(path):
+    """The package's module files that the module at ``path`` imports from (relative imports)."""
+    with open(path, encoding="utf-8") as f:
+        tree = ast.parse(f.read(), filename=path)
+    here = os.path.dirname(path)
+    found = []
+    for node in ast.walk(tree):
+        if not isinstance(node, ast.ImportFrom) or node.level == 0:
+            continue
+        base = here
+        for _ in range(node.level - 1):
+            base = os.path.dirname(base)
+        if node.module:
+            base = os.path.join(base, *node.module.split("."))
+        candidates = [base + ".py", os.path.join(base, "__init__.py")]
+        candidates += [os.path.join(base, alias.name + ".py") for alias in node.names]
+        found.extend(c for c in candidates if os.path.isfile(c))
+    return found
+
+
+def source_files():
+    """Every file the compiled code comes from: :data:`COMPILED_MODULES` and, transitively, the
+    package's modules they import from (sorted absolute paths)."""
+    todo = [os.path.join(_PACKAGE, p) for p in COMPILED_MODULES] + [os.path.abspath(__file__)]
+    seen = set()
+    while todo:
+        path = os.path.normpath(todo.pop())
+        if path in seen or not path.startswith(_PACKAGE):
+            continue
+        seen.add(path)
+        todo.extend(_imports(path))
+    return sorted(seen)
+
+
+def source_hash():
+    """SHA-256 (hex, first 16 digits) of the contents of :func:`source_files` and of the Numba
+    version."""
+    digest = hashlib.sha256((numba.__version__ if numba is not None else "").encode())
+    for path in source_files():
+        digest.update(os.path.relpath(path, _PACKAGE).encode() + b"\0")
+        with open(path, "rb") as f:
+            digest.update(f.read())
+        digest.update(b"\0")
+    return digest.hexdigest()[:16]
+
+
+def _cache_dir():
+    base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(_PACKAGE, "__pycache__")
+    return os.path.join(base, f"numba-{source_hash()}")
+
+
+#: Where the compiled functions are cached (None without Numba).
+CACHE_DIR = _cache_dir() if numba is not None else None
+
+
+def cache_is_warm():
+    """Whether :data:`CACHE_DIR` already holds compiled functions (False: the first compiled call
+    of each function compiles it, the first run after an installation or an edit)."""
+    if numba is None:
+        return True
+    return bool(glob.glob(os.path.join(CACHE_DIR, "**", "*.nbi"), recursive=True))
+
+
+if numba is not None:
+    from numba.core import types as _types
+    from numba.extending import intrinsic as _intrinsic
+    from numba.extending import overload as _overload
+    from numba.extending import register_jitable as _register_jitable
+
+    @_intrinsic
+    def _bits(typingctx, x):
+        """The IEEE 754 bit pattern of a double, as an int64 (an LLVM bitcast)."""
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(_types.int64))
+        return _types.int64(_types.float64), codegen
+
+    @_intrinsic
+    def _double(typingctx, x):
+        """The double with the bit pattern ``x`` (an LLVM bitcast)."""
+        def codegen(context, builder, signature, args):
+            return builder.bitcast(args[0], context.get_value_type(_types.float64))
+        return _types.float64(_types.int64), codegen
+
+    @_register_jitable
+    def bit_step(x, toward):
+        """``nextafter(x, toward)`` by the bit pattern: the doubles of one sign are ordered as
+        their patterns, so the neighbour away from zero is pattern + 1, toward zero pattern - 1."""
+        if x != x or x == toward:
+            return x
+        if toward != toward:
+            return toward
+        if x == 0.0:
+            return 5e-324 if toward > 0.0 else -5e-324
+        b = _bits(x)
+        if (toward > x) == (x > 0.0):
+            return _double(b + 1)
+        return _double(b - 1)
+
+    @_overload(step)
+    def _step_compiled(x, toward):
+        def impl(x, toward):
+            return bit_step(x, toward)
+        return impl
+
+    def jitable(fn):
+        return _register_jitable(fn)
+
+    def compiled(fn):
+        old = numba.config.CACHE_DIR
+        numba.config.CACHE_DIR = CACHE_DIR
+        try:
+            return numba.njit(cache=True, fastmath=False, nogil=True)(fn)
+        finally:
+            numba.config.CACHE_DIR = old
+else:                                  # pragma: no cover - everything runs interpreted
+    def jitable(fn):
+        return fn
+
+    def compiled(fn):
+        return fn
+
+jitable.__doc__ = """A function that runs interpreted from Python and compiled inside compiled code."""
+compiled.__doc__ = """A compiled entry point (Numba, cached in :data:`CACHE_DIR`)."""
