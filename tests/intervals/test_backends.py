@@ -12,7 +12,8 @@ import numpy as np
 import pytest
 import sympy
 
-from verifiedrmpc.intervals import batch, evaluator, fast, interval_function, kernel, ranges, reference, rounding, scalar
+from verifiedrmpc.intervals import (batch, evaluator, fast, interval_function, kernel, programs, ranges, reference, rounding,
+                                    scalar)
 from verifiedrmpc.intervals import derivatives, tape
 
 MAXF = float(np.finfo(float).max)
@@ -214,12 +215,12 @@ def test_outward_rounding_has_one_source():
     """fast.py and evaluator.py stepped floats with nextafter on their own: every module of the
     layer but rounding.py now takes the stepping primitive from rounding.py (no code names it);
     the scalar operations call it as rounding.step (compiled code: its bit-pattern twin)."""
-    for module in (fast, batch, scalar, kernel, evaluator, ranges, reference, derivatives, tape):
+    for module in (fast, batch, scalar, kernel, evaluator, programs, ranges, reference, derivatives, tape):
         names = {t.string for t in tokenize.generate_tokens(io.StringIO(inspect.getsource(module)).readline)
                  if t.type == tokenize.NAME}
         assert "nextafter" not in names, module.__name__
     assert rounding.step.func is math.nextafter and not rounding.step.args and not rounding.step.keywords
-    assert scalar.step is rounding.step and evaluator.step is rounding.step
+    assert scalar.step is rounding.step and programs.step is rounding.step
 
 
 def test_exact_sums_are_not_stepped():

@@ -5,7 +5,7 @@ flow, ``M``, the Hessians) thousands of times per second on one box each; interp
 most of that time is spent on the interpreter.  This module runs the *same* programs with the
 *same* operations -- the scalar operations of :mod:`.scalar`, which the one-box operations of
 :mod:`.fast` adapt for the interpreted programs -- and the mean-value reduction of
-:mod:`.evaluator`, compiled by Numba (:func:`.jit.compiled`: no ``fastmath``).  Every bound is
+:mod:`.programs`, compiled by Numba (:func:`.jit.compiled`: no ``fastmath``).  Every bound is
 therefore the very double the Python operation returns: the test-suite checks bit-for-bit
 equality against the Python programs on random boxes of every embedded plant, and the soundness
 tests of the evaluators run through this path.  The transcendental functions are the C
@@ -153,7 +153,7 @@ def fused_step(op, param, al, ah, acl, ach, bl, bh, bcl, bch):
 # ------------------------------------------------------------------------------ programs
 @compiled
 def run_natural(code, tlo, thi, outputs, lo, hi):
-    """evaluator._BoxProgram.run: (status, out_lo, out_hi)."""
+    """programs.BoxProgram.run: (status, out_lo, out_hi)."""
     RL = tlo.copy()
     RH = thi.copy()
     n = lo.shape[0]
@@ -181,7 +181,7 @@ def run_natural(code, tlo, thi, outputs, lo, hi):
 
 @compiled
 def run_mean_value(code, n_fused, tmpl, outputs, plan, cover, terms, term_k, lo, hi):
-    """evaluator._MeanValueBox.run (natural ∩ mean-value form): (status, out_lo, out_hi)."""
+    """programs.MeanValueBoxProgram.run (natural ∩ mean-value form): (status, out_lo, out_hi)."""
     RL = tmpl[0].copy()
     RH = tmpl[1].copy()
     CL = tmpl[2].copy()
@@ -277,7 +277,7 @@ def _code_rows(tape, steps):
 
 
 def pack_natural(tape, template, steps):
-    """Arrays of a one-box natural program (see evaluator._BoxProgram), or None."""
+    """Arrays of a one-box natural program (see programs.BoxProgram), or None."""
     if not ENABLED:
         return None
     code = _code_rows(tape, steps)
@@ -292,7 +292,7 @@ def pack_natural(tape, template, steps):
 
 
 def pack_mean_value(tape, template, steps, n_fused, plan):
-    """Arrays of a one-box mean-value program (see evaluator._MeanValueBox), or None."""
+    """Arrays of a one-box mean-value program (see programs.MeanValueBoxProgram), or None."""
     if not ENABLED:
         return None
     code = _code_rows(tape, steps)
