@@ -39,7 +39,7 @@ try:                                   # pragma: no cover - exercised by the ins
 except ImportError:                    # pragma: no cover
     numba = None
 
-__all__ = ["numba", "jitable", "compiled", "COMPILED_MODULES", "source_files", "source_hash", "CACHE_DIR",
+__all__ = ["numba", "jitable", "compiled", "compiled_twin", "COMPILED_MODULES", "source_files", "source_hash", "CACHE_DIR",
            "cache_is_warm"]
 
 _PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
@@ -148,12 +148,31 @@ if numba is not None:
 
     @_overload(step)
     def _step_compiled(x, toward):
-        def impl(x, toward):
-            return bit_step(x, toward)
+        def impl(x, toward):           # bit_step, written out (one call less to inline)
+            if x != x or x == toward:
+                return x
+            if toward != toward:
+                return toward
+            if x == 0.0:
+                return 5e-324 if toward > 0.0 else -5e-324
+            b = _bits(x)
+            if (toward > x) == (x > 0.0):
+                return _double(b + 1)
+            return _double(b - 1)
         return impl
 
-    def jitable(fn):
-        return _register_jitable(fn)
+    def jitable(fn=None, *, inline=False):
+        if fn is None:
+            return lambda f: jitable(f, inline=inline)
+        return _register_jitable(inline="always")(fn) if inline else _register_jitable(fn)
+
+    def compiled_twin(twin):
+        def register(fn):
+            @_overload(fn)
+            def _typed(x):
+                return twin
+            return fn
+        return register
 
     def compiled(fn):
         old = numba.config.CACHE_DIR
@@ -163,11 +182,21 @@ if numba is not None:
         finally:
             numba.config.CACHE_DIR = old
 else:                                  # pragma: no cover - everything runs interpreted
-    def jitable(fn):
-        return fn
+    def jitable(fn=None, *, inline=False):
+        return fn if fn is not None else (lambda f: f)
+
+    def compiled_twin(twin):
+        def register(fn):
+            return fn
+        return register
 
     def compiled(fn):
         return fn
 
-jitable.__doc__ = """A function that runs interpreted from Python and compiled inside compiled code."""
+jitable.__doc__ = """A function that runs interpreted from Python and compiled inside compiled code
+(``@jitable(inline=True)``: inlined into its callers by Numba itself, for a small function that
+only composes others)."""
 compiled.__doc__ = """A compiled entry point (Numba, cached in :data:`CACHE_DIR`)."""
+compiled_twin.__doc__ = """``@compiled_twin(twin)`` on a one-argument function: it runs interpreted as written, and
+compiled code calls ``twin`` in its place (for what CPython and Numba do differently, such as an
+OverflowError of ``math.exp``, which Numba's ``math.exp`` does not raise)."""

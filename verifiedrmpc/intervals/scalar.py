@@ -25,7 +25,7 @@ bounds stay the doubles they have always been.
 
 import math
 
-from .jit import jitable
+from .jit import compiled_twin, jitable
 from .rounding import HALF_PI_HI, INF, PI_HI, PI_LO, step
 
 __all__ = ["REL_MARGIN", "ABS_MARGIN", "TRIG_ARG_LIMIT", "FUZZ", "RD", "RU",
@@ -145,7 +145,7 @@ def mul(al, ah, bl, bh):
     return step(lo, NINF), step(hi, INF), True
 
 
-@jitable
+@jitable(inline=True)
 def mul_centre(al, ah, bl, bh):
     """The product of two centre values (tiny intervals, most often of one sign each): the
     same-sign cases first, then the opposite-sign ones, else :func:`mul`; the same rounding."""
@@ -280,13 +280,25 @@ def sqrt(al, ah):
 
 
 # ------------------------------------------------------------------- transcendental functions
-@jitable
+def _libm_exp(x):
+    return math.exp(x)                 # compiled: inf beyond the double range, no exception
+
+
+def _libm_sinh(x):
+    return math.sinh(x)
+
+
+def _libm_cosh(x):
+    return math.cosh(x)
+
+
+@compiled_twin(_libm_exp)
 def _exp(x):
-    """libm's ``exp``; ``inf`` beyond the double range (CPython raises OverflowError there,
-    compiled code returns inf; Numba compiles only ``except Exception``)."""
+    """libm's ``exp``; ``inf`` beyond the double range (where CPython raises OverflowError and
+    compiled code returns inf)."""
     try:
         return math.exp(x)
-    except Exception:  # noqa: BLE001 - OverflowError, the only exception math.exp raises on a float
+    except OverflowError:
         return INF
 
 
@@ -375,7 +387,7 @@ def cos(al, ah):
     return _with_extrema(lo, hi, k_lo, k_hi)
 
 
-@jitable
+@jitable(inline=True)
 def _trig_centre(y, cl, ch):
     """A centre value of sin / cos from one libm value ``y`` at ``cl`` and the Lipschitz bound 1
     over ``[cl, ch]`` (not clipped to [-1, 1]: a centre value needs no more)."""
@@ -387,7 +399,7 @@ def _trig_centre(y, cl, ch):
     return step(y * RU - ABS_MARGIN - w, NINF), step(y * RD + ABS_MARGIN + w, INF), True
 
 
-@jitable
+@jitable(inline=True)
 def sin_centre(cl, ch):
     """``sin`` on a centre interval (:func:`_trig_centre`; ``[-1, 1]`` beyond ``2^20``)."""
     if -TRIG_ARG_LIMIT <= cl and ch <= TRIG_ARG_LIMIT:
@@ -395,7 +407,7 @@ def sin_centre(cl, ch):
     return -1.0, 1.0, True
 
 
-@jitable
+@jitable(inline=True)
 def cos_centre(cl, ch):
     """``cos`` on a centre interval."""
     if -TRIG_ARG_LIMIT <= cl and ch <= TRIG_ARG_LIMIT:
@@ -422,21 +434,21 @@ def _increasing(y1, y2, al, ah, lo_clip, hi_clip):
     return (lo if lo > lo_clip else lo_clip), (hi if hi < hi_clip else hi_clip), True
 
 
-@jitable
+@compiled_twin(_libm_sinh)
 def _sinh(x):
     """libm's ``sinh``; ``±inf`` beyond the double range (as :func:`_exp`)."""
     try:
         return math.sinh(x)
-    except Exception:  # noqa: BLE001 - OverflowError
+    except OverflowError:
         return math.copysign(INF, x)
 
 
-@jitable
+@compiled_twin(_libm_cosh)
 def _cosh(x):
     """libm's ``cosh``; ``inf`` beyond the double range."""
     try:
         return math.cosh(x)
-    except Exception:  # noqa: BLE001 - OverflowError
+    except OverflowError:
         return INF
 
 
@@ -527,7 +539,7 @@ def centre_in_box(lo, hi, cl, ch):
     return (cl if cl > lo else lo), (ch if ch < hi else hi)
 
 
-@jitable
+@jitable(inline=True)
 def fused_add(al, ah, acl, ach, bl, bh, bcl, bch):
     """:func:`add` on the box; the centre part always stepped (its exactness decides nothing)."""
     lo, hi, _ = add(al, ah, bl, bh)
@@ -535,7 +547,7 @@ def fused_add(al, ah, acl, ach, bl, bh, bcl, bch):
     return lo, hi, cl, ch, True
 
 
-@jitable
+@jitable(inline=True)
 def fused_sub(al, ah, acl, ach, bl, bh, bcl, bch):
     """:func:`sub` on the box, the centre part always stepped."""
     lo, hi, _ = sub(al, ah, bl, bh)
@@ -543,7 +555,7 @@ def fused_sub(al, ah, acl, ach, bl, bh, bcl, bch):
     return lo, hi, cl, ch, True
 
 
-@jitable
+@jitable(inline=True)
 def fused_mul(al, ah, acl, ach, bl, bh, bcl, bch):
     """:func:`mul` on the box, :func:`mul_centre` at the centre; ok False for a NaN in either."""
     lo, hi, ok = mul(al, ah, bl, bh)
@@ -551,7 +563,7 @@ def fused_mul(al, ah, acl, ach, bl, bh, bcl, bch):
     return lo, hi, cl, ch, ok and c_ok
 
 
-@jitable
+@jitable(inline=True)
 def fused_div(al, ah, acl, ach, bl, bh, bcl, bch):
     """:func:`div` on the box; at the centre the divisor is intersected with the box divisor."""
     if bl <= 0.0 <= bh:
@@ -565,14 +577,14 @@ def fused_div(al, ah, acl, ach, bl, bh, bcl, bch):
     return lo, hi, cl, ch, True
 
 
-@jitable
+@jitable(inline=True)
 def fused_sqr(al, ah, cl, ch):
     lo, hi, _ = sqr(al, ah)
     c_lo, c_hi, _ = sqr(cl, ch)
     return lo, hi, c_lo, c_hi, True
 
 
-@jitable
+@jitable(inline=True)
 def fused_sqrt(al, ah, cl, ch):
     """:func:`sqrt` on the box and on the centre intersected with it; ok False for ``al < 0``."""
     if al < 0.0:
@@ -586,12 +598,12 @@ def fused_sqrt(al, ah, cl, ch):
     return lo, hi, c_lo, c_hi, True
 
 
-@jitable
+@jitable(inline=True)
 def fused_exp(al, ah, cl, ch):
     return exp_lo(al), exp_hi(ah), exp_lo(cl), exp_hi(ch), True
 
 
-@jitable
+@jitable(inline=True)
 def fused_sin(al, ah, cl, ch):
     """:func:`sin` on the box, :func:`sin_centre` (Lipschitz, one libm value) at the centre."""
     lo, hi, _ = sin(al, ah)
@@ -599,14 +611,14 @@ def fused_sin(al, ah, cl, ch):
     return lo, hi, c_lo, c_hi, True
 
 
-@jitable
+@jitable(inline=True)
 def fused_cos(al, ah, cl, ch):
     lo, hi, _ = cos(al, ah)
     c_lo, c_hi, _ = cos_centre(cl, ch)
     return lo, hi, c_lo, c_hi, True
 
 
-@jitable
+@jitable(inline=True)
 def fused_recip(al, ah, cl, ch):
     """:func:`recip` on the box and on the centre intersected with it."""
     lo, hi, ok = recip(al, ah)
@@ -617,7 +629,7 @@ def fused_recip(al, ah, cl, ch):
     return lo, hi, c_lo, c_hi, ok
 
 
-@jitable
+@jitable(inline=True)
 def fused_powi(al, ah, cl, ch, n):
     lo, hi, _ = powi(al, ah, n)
     c_lo, c_hi, _ = powi(cl, ch, n)
