@@ -4,7 +4,6 @@ Their soundness rests on this equality: the Python programs are what the soundne
 this package check against 200-bit values (they now run through the compiled path too).
 """
 
-import glob
 import math
 import os
 import subprocess
@@ -133,39 +132,46 @@ def test_the_kernel_can_be_switched_off():
 
 
 def test_the_cache_is_keyed_by_every_compiled_source(tmp_path, monkeypatch):
-    """Numba checks a cached function against its own file only (numba#1833): the cache directory
-    is named after a hash of every file the compiled code comes from, so an edit of a constant in
-    a module the compiled code merely reads (here the reach tolerances) moves it."""
+    """Numba checks a cached function against its own file only (numba#1833): a module's cache
+    directory is named after a hash of every file its compiled code can come from, so an edit of a
+    constant in a module the compiled code merely reads (here the reach tolerances) moves it."""
     import shutil
 
     from verifiedrmpc.intervals import jit
-    files = {os.path.relpath(f, jit._PACKAGE) for f in jit.source_files()}
+    root = jit._PACKAGE
+    reach = os.path.join(root, "reach", "compiled.py")
+    files = {os.path.relpath(f, root) for f in jit.source_files(reach)}
     for f in ("intervals/scalar.py", "intervals/kernel.py", "intervals/rounding.py", "intervals/jit.py",
-              "reach/compiled.py", "reach/tolerances.py", "rmpc/compiled.py", "sets/rigor.py"):
+              "reach/compiled.py", "reach/tolerances.py", "sets/rigor.py"):
         assert f in files, f
-    assert os.path.basename(jit.CACHE_DIR) == "numba-" + jit.source_hash()
+    assert "rmpc/compiled.py" not in files and "report/__init__.py" not in files
     copy = tmp_path / "verifiedrmpc"
-    shutil.copytree(jit._PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    shutil.copytree(root, copy, ignore=shutil.ignore_patterns("__pycache__"))
     monkeypatch.setattr(jit, "_PACKAGE", str(copy))
-    before = jit.source_hash()
+    copied = str(copy / "reach" / "compiled.py")
+    kernel_file = str(copy / "intervals" / "kernel.py")
+    before, kernel_before = jit.source_hash(copied), jit.source_hash(kernel_file)
     path = copy / "reach" / "tolerances.py"
     path.write_text(path.read_text().replace("PICARD_TIGHTEN = 2", "PICARD_TIGHTEN = 3"))
-    edited = jit.source_hash()
-    assert edited != before
+    edited = jit.source_hash(copied)
+    assert edited != before and jit.source_hash(kernel_file) == kernel_before
+    path = copy / "intervals" / "scalar.py"
+    path.write_text(path.read_text().replace("FUZZ = 1e-8", "FUZZ = 2e-8"))
+    kernel_edited = jit.source_hash(kernel_file)
+    assert jit.source_hash(copied) != edited and kernel_edited != kernel_before
     (copy / "report" / "__init__.py").write_text("# not compiled code\n")
-    assert jit.source_hash() == edited                 # a file the compiled code does not come from
+    assert jit.source_hash(kernel_file) == kernel_edited              # a file no compiled code comes from
 
 
-def test_every_compiled_function_lives_in_a_listed_module():
-    """A module that compiles code but is missing from COMPILED_MODULES would escape the cache key."""
+def test_every_compiled_function_is_cached_under_its_module_key():
     from verifiedrmpc.intervals import jit
-    root = jit._PACKAGE
-    for path in glob.glob(os.path.join(root, "**", "*.py"), recursive=True):
-        rel = os.path.relpath(path, root)
-        with open(path, encoding="utf-8") as f:
-            text = f.read()
-        if rel != "intervals/jit.py" and ("@compiled" in text or "@jitable" in text or "@jit.jitable" in text):
-            assert rel in jit.COMPILED_MODULES, rel
+    from verifiedrmpc.reach import compiled as reach_compiled
+    from verifiedrmpc.rmpc import compiled as rmpc_compiled
+    for module, name in ((kernel, "run_natural"), (kernel, "fused_step"), (reach_compiled, "_chain"),
+                         (reach_compiled, "_support_upper"), (rmpc_compiled, "_check_plan")):
+        where = getattr(module, name)._cache.cache_path
+        assert where.startswith(jit.cache_dir(module.__file__) + os.sep), (name, where)
+        assert os.path.basename(jit.cache_dir(module.__file__)).endswith("-" + jit.source_hash(module.__file__))
 
 
 def test_the_bit_pattern_steps_are_nextafter():

@@ -18,16 +18,17 @@ The cache directory
 -------------------
 Numba checks a cached function against its own source file only: an edit of a function it
 calls, or of a constant it reads, in another file leaves a stale machine code in use (numba
-issue #1833).  The cache used here therefore lives in a directory named after a hash of every
-file the compiled code comes from -- the modules of :data:`COMPILED_MODULES` and every module
-of the package they import from, transitively -- so that an edit of any of them starts from an
-empty cache.  The directory is given to Numba while a function is decorated (Numba fixes a
-function's cache location then) and Numba's setting is restored right after, so other code of
-the process keeps its own cache location.  It is ``NUMBA_CACHE_DIR`` (if set) or the package's
-``__pycache__``, then ``numba-<hash>``.
+issue #1833).  The cache of a module's compiled functions therefore lives in a directory named
+after a hash of every file they can come from -- the module itself and every module of the
+package it imports from, transitively (:func:`source_files`), and this file -- so that an edit
+of any of them starts from an empty cache.  The directory is given to Numba while a function is
+decorated (Numba fixes a function's cache location then) and Numba's setting is restored right
+after, so other code of the process keeps its own cache location.  It is ``NUMBA_CACHE_DIR`` (if
+set) or the package's ``__pycache__``, then ``numba-<module>-<hash>`` (:func:`cache_dir`).
 """
 
 import ast
+import functools
 import glob
 import hashlib
 import os
@@ -39,14 +40,10 @@ try:                                   # pragma: no cover - exercised by the ins
 except ImportError:                    # pragma: no cover
     numba = None
 
-__all__ = ["numba", "jitable", "compiled", "compiled_twin", "COMPILED_MODULES", "source_files", "source_hash", "CACHE_DIR",
+__all__ = ["numba", "jitable", "compiled", "compiled_twin", "source_files", "source_hash", "cache_dir",
            "cache_is_warm"]
 
 _PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-
-#: The modules that hold compiled code (paths inside the package).
-COMPILED_MODULES = ("intervals/scalar.py", "intervals/kernel.py", "reach/compiled.py", "rmpc/compiled.py")
-
 
 def _imports(path):
     """The package's module files that the module at ``path`` imports from (relative imports)."""
@@ -68,47 +65,51 @@ def _imports(path):
     return found
 
 
-def source_files():
-    """Every file the compiled code comes from: :data:`COMPILED_MODULES` and, transitively, the
-    package's modules they import from (sorted absolute paths)."""
-    todo = [os.path.join(_PACKAGE, p) for p in COMPILED_MODULES] + [os.path.abspath(__file__)]
+def source_files(path):
+    """Every file the compiled code of the module at ``path`` can come from: the module and,
+    transitively, the package's modules it imports from, and this file (sorted absolute paths)."""
+    todo = [os.path.abspath(path), os.path.abspath(__file__)]
     seen = set()
     while todo:
-        path = os.path.normpath(todo.pop())
-        if path in seen or not path.startswith(_PACKAGE):
+        p = os.path.normpath(todo.pop())
+        if p in seen or not p.startswith(_PACKAGE + os.sep):
             continue
-        seen.add(path)
-        todo.extend(_imports(path))
+        seen.add(p)
+        todo.extend(_imports(p))
     return sorted(seen)
 
 
-def source_hash():
-    """SHA-256 (hex, first 16 digits) of the contents of :func:`source_files` and of the Numba
-    version."""
+def source_hash(path):
+    """SHA-256 (hex, first 16 digits) of the Numba version and of the contents of the
+    :func:`source_files` of ``path``."""
     digest = hashlib.sha256((numba.__version__ if numba is not None else "").encode())
-    for path in source_files():
-        digest.update(os.path.relpath(path, _PACKAGE).encode() + b"\0")
-        with open(path, "rb") as f:
+    for p in source_files(path):
+        digest.update(os.path.relpath(p, _PACKAGE).encode() + b"\0")
+        with open(p, "rb") as f:
             digest.update(f.read())
         digest.update(b"\0")
     return digest.hexdigest()[:16]
 
 
-def _cache_dir():
+@functools.lru_cache(maxsize=None)
+def cache_dir(path):
+    """Where the compiled functions of the module at ``path`` are cached (``numba-<module>-<hash>``;
+    the directories of earlier versions are left in place)."""
     base = os.environ.get("NUMBA_CACHE_DIR") or os.path.join(_PACKAGE, "__pycache__")
-    return os.path.join(base, f"numba-{source_hash()}")
+    module = os.path.splitext(os.path.relpath(os.path.abspath(path), _PACKAGE))[0].replace(os.sep, ".")
+    return os.path.join(base, f"numba-{module}-{source_hash(path)}")
 
 
-#: Where the compiled functions are cached (None without Numba).
-CACHE_DIR = _cache_dir() if numba is not None else None
+_USED = set()                          # the cache directories of the functions compiled so far
 
 
 def cache_is_warm():
-    """Whether :data:`CACHE_DIR` already holds compiled functions (False: the first compiled call
-    of each function compiles it, the first run after an installation or an edit)."""
+    """Whether the cache directories of every compiled function decorated so far already hold
+    compiled code (False: their first calls compile, the first run after an installation or an
+    edit)."""
     if numba is None:
         return True
-    return bool(glob.glob(os.path.join(CACHE_DIR, "**", "*.nbi"), recursive=True))
+    return all(glob.glob(os.path.join(d, "**", "*.nbi"), recursive=True) for d in _USED)
 
 
 if numba is not None:
@@ -175,8 +176,10 @@ if numba is not None:
         return register
 
     def compiled(fn):
+        where = cache_dir(fn.__code__.co_filename)
+        _USED.add(where)
         old = numba.config.CACHE_DIR
-        numba.config.CACHE_DIR = CACHE_DIR
+        numba.config.CACHE_DIR = where
         try:
             return numba.njit(cache=True, fastmath=False, nogil=True)(fn)
         finally:
@@ -196,7 +199,7 @@ else:                                  # pragma: no cover - everything runs inte
 jitable.__doc__ = """A function that runs interpreted from Python and compiled inside compiled code
 (``@jitable(inline=True)``: inlined into its callers by Numba itself, for a small function that
 only composes others)."""
-compiled.__doc__ = """A compiled entry point (Numba, cached in :data:`CACHE_DIR`)."""
+compiled.__doc__ = """A compiled entry point (Numba, cached in the :func:`cache_dir` of its module)."""
 compiled_twin.__doc__ = """``@compiled_twin(twin)`` on a one-argument function: it runs interpreted as written, and
 compiled code calls ``twin`` in its place (for what CPython and Numba do differently, such as an
 OverflowError of ``math.exp``, which Numba's ``math.exp`` does not raise)."""
