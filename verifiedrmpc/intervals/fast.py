@@ -207,6 +207,7 @@ def box_op(op, param=None):
 # needs for f(c); the box part is the natural form, shared with the derivative program.
 
 def _fused_binary(op):
+    """The tuple form of a fused binary scalar operation that is defined everywhere."""
     def fused(a, b):
         lo, hi, cl, ch, _ = op(a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3])
         return lo, hi, cl, ch
@@ -216,6 +217,8 @@ def _fused_binary(op):
 
 
 def _fused_unary(op, need=None):
+    """The tuple form of a fused unary scalar operation; ``need``: raise OutsideDomain(NEEDS[need])
+    where its ok is False."""
     requirement = NEEDS[need] if need is not None else None
 
     def fused(a, b=None):
@@ -238,6 +241,7 @@ f_sqrt = _fused_unary(fused_sqrt, "sqrt")
 
 
 def f_neg(a, b=None):
+    """``-a`` on the box and at the centre (exact)."""
     return -a[1], -a[0], -a[3], -a[2]
 
 
@@ -284,6 +288,7 @@ def _fuse(op, domain, binary):
 
 
 def _centre_in_box(a):
+    """:func:`.scalar.centre_in_box` on a tuple ``(lo, hi, clo, chi)``."""
     return centre_in_box(a[0], a[1], a[2], a[3])
 
 

@@ -281,14 +281,17 @@ def sqrt(al, ah):
 
 # ------------------------------------------------------------------- transcendental functions
 def _libm_exp(x):
+    """``math.exp`` as compiled code calls it in place of :func:`_exp`."""
     return math.exp(x)                 # compiled: inf beyond the double range, no exception
 
 
 def _libm_sinh(x):
+    """``math.sinh`` as compiled code calls it in place of :func:`_sinh`."""
     return math.sinh(x)
 
 
 def _libm_cosh(x):
+    """``math.cosh`` as compiled code calls it in place of :func:`_cosh`."""
     return math.cosh(x)
 
 
@@ -454,21 +457,25 @@ def _cosh(x):
 
 @jitable
 def sinh(al, ah):
+    """``sinh``, increasing, ``sinh 0 = 0`` (:func:`_increasing`, no clip)."""
     return _increasing(_sinh(al), _sinh(ah), al, ah, NINF, INF)
 
 
 @jitable
 def tanh(al, ah):
+    """``tanh``, increasing, clipped to ``[-1, 1]``."""
     return _increasing(math.tanh(al), math.tanh(ah), al, ah, -1.0, 1.0)
 
 
 @jitable
 def atan(al, ah):
+    """``atan``, increasing, clipped to ``[-pi/2, pi/2]`` (outward ends of pi/2)."""
     return _increasing(math.atan(al), math.atan(ah), al, ah, -HALF_PI_HI, HALF_PI_HI)
 
 
 @jitable
 def asinh(al, ah):
+    """``asinh``, increasing (no clip)."""
     return _increasing(math.asinh(al), math.asinh(ah), al, ah, NINF, INF)
 
 
@@ -518,6 +525,7 @@ def cosh(al, ah):
 
 @jitable
 def _sign(x):
+    """The sign of a double (exact): 1, -1 or 0."""
     return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
 
 
@@ -579,6 +587,7 @@ def fused_div(al, ah, acl, ach, bl, bh, bcl, bch):
 
 @jitable(inline=True)
 def fused_sqr(al, ah, cl, ch):
+    """:func:`sqr` on the box and at the centre."""
     lo, hi, _ = sqr(al, ah)
     c_lo, c_hi, _ = sqr(cl, ch)
     return lo, hi, c_lo, c_hi, True
@@ -600,6 +609,7 @@ def fused_sqrt(al, ah, cl, ch):
 
 @jitable(inline=True)
 def fused_exp(al, ah, cl, ch):
+    """``exp`` on the box and at the centre (:func:`exp_lo`, :func:`exp_hi`)."""
     return exp_lo(al), exp_hi(ah), exp_lo(cl), exp_hi(ch), True
 
 
@@ -613,6 +623,7 @@ def fused_sin(al, ah, cl, ch):
 
 @jitable(inline=True)
 def fused_cos(al, ah, cl, ch):
+    """:func:`cos` on the box, :func:`cos_centre` (Lipschitz, one libm value) at the centre."""
     lo, hi, _ = cos(al, ah)
     c_lo, c_hi, _ = cos_centre(cl, ch)
     return lo, hi, c_lo, c_hi, True
@@ -631,6 +642,7 @@ def fused_recip(al, ah, cl, ch):
 
 @jitable(inline=True)
 def fused_powi(al, ah, cl, ch, n):
+    """:func:`powi` on the box and at the centre (no domain)."""
     lo, hi, _ = powi(al, ah, n)
     c_lo, c_hi, _ = powi(cl, ch, n)
     return lo, hi, c_lo, c_hi, True

@@ -145,16 +145,19 @@ def chain(packed, factors, h_hi, x, N, omega, previous, Elo, Ehi, Ulo, Uhi, shar
 # ================================================================== the compiled functions
 @compiled
 def _natural(F, lo, hi):
+    """A packed natural program (:func:`~verifiedrmpc.intervals.kernel.run_natural`) on a box."""
     return run_natural(F[0], F[1], F[2], F[3], lo, hi)
 
 
 @compiled
 def _both(P, lo, hi):
+    """A packed mean-value program (:func:`~verifiedrmpc.intervals.kernel.run_mean_value`) on a box."""
     return run_mean_value(P[0], P[1], P[2], P[3], P[4], P[5], P[6], P[7], lo, hi)
 
 
 @compiled
 def _cat(a, b):
+    """The concatenation of two 1-D arrays (state box, input box)."""
     out = np.empty(a.shape[0] + b.shape[0])
     out[:a.shape[0]] = a
     out[a.shape[0]:] = b
@@ -240,6 +243,8 @@ def _apriori(F, Slo, Shi, Ulo, Uhi, h_hi):
 
 @compiled
 def _substep(F, P, Rc, Slo, Shi, Ulo, Uhi, h_hi, c_lo, c_hi):
+    """integrate.apriori_enclosure, then the Taylor endpoint ``P(S, U) + c R(B, U)`` with the
+    remainder share of integrate._endpoint: ``(status, Blo, Bhi, end_lo, end_hi, share)``."""
     status, Blo, Bhi = _apriori(F, Slo, Shi, Ulo, Uhi, h_hi)
     n = Slo.shape[0]
     if status != OK:
@@ -394,6 +399,8 @@ def _error_residual(Mp, Hp, Slo, Shi, Elo, Ehi):
 
 @compiled
 def _error_zonotopes(Mp, Hp, lo, hi, Elo, Ehi, rb):
+    """Per box (rows of ``lo``, ``hi``), the zonotope of :func:`error_zonotopes`: ``(status, centers,
+    Mc, rho)``."""
     k, n = lo.shape
     centers = np.empty((k, n))
     Mc = np.empty((k, n, n))
@@ -418,6 +425,8 @@ def _error_zonotopes(Mp, Hp, lo, hi, Elo, Ehi, rb):
 
 @compiled
 def _support_upper(Dlo, Dhi, centers, Mc, rE, rho):
+    """The support bounds of :func:`support_upper`, each dot product bounded as in sets.rigor
+    (computed sum plus ``c_n`` times the sum of magnitudes plus the underflow slack, rounded up)."""
     q, n = Dlo.shape
     k = centers.shape[0]
     out = np.empty((q, k))

@@ -88,6 +88,8 @@ def _prediction_rows(Pz_lo, Pz_hi, Pv_lo, Pv_hi, z, v, r0, r1):
 
 @compiled
 def _check_plan(Pz_lo, Pz_hi, Pv_lo, Pv_hi, n, z, v, g_state, v_lo, v_hi, A_P, b_P):
+    """The plan check of :func:`check_plan_compiled`: ``(ok, min_slack, kind, w0, w1)``, ``kind`` 0 state,
+    1 input, 2 terminal, 3 not finite; every product and sum outward, every slack rounded down."""
     steps, m = v.shape
     N = steps - 1
     vv = v.copy().reshape(-1)
