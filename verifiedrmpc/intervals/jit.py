@@ -45,6 +45,7 @@ __all__ = ["numba", "jitable", "compiled", "compiled_twin", "source_files", "sou
 
 _PACKAGE = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
+
 def _imports(path):
     """The package's module files that the module at ``path`` imports from (relative imports)."""
     with open(path, encoding="utf-8") as f:
@@ -132,8 +133,7 @@ if numba is not None:
             return builder.bitcast(args[0], context.get_value_type(_types.float64))
         return _types.float64(_types.int64), codegen
 
-    @_register_jitable
-    def bit_step(x, toward):
+    def _bit_step(x, toward):
         """``nextafter(x, toward)`` by the bit pattern: the doubles of one sign are ordered as
         their patterns, so the neighbour away from zero is pattern + 1, toward zero pattern - 1."""
         if x != x or x == toward:
@@ -149,18 +149,7 @@ if numba is not None:
 
     @_overload(step)
     def _step_compiled(x, toward):
-        def impl(x, toward):           # bit_step, written out (one call less to inline)
-            if x != x or x == toward:
-                return x
-            if toward != toward:
-                return toward
-            if x == 0.0:
-                return 5e-324 if toward > 0.0 else -5e-324
-            b = _bits(x)
-            if (toward > x) == (x > 0.0):
-                return _double(b + 1)
-            return _double(b - 1)
-        return impl
+        return _bit_step
 
     def jitable(fn=None, *, inline=False):
         if fn is None:
