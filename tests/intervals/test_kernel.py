@@ -131,22 +131,63 @@ def test_the_kernel_can_be_switched_off():
     assert out.stdout.split() == ["False", "True"]
 
 
-def test_the_compiled_constants_are_those_of_the_python_code():
-    """Numba freezes globals: the compiled modules write their constants out and compare them."""
-    from verifiedrmpc.reach import compiled
-    assert kernel.CONSTANTS_MATCH and compiled.TOLERANCES_MATCH
+def test_the_cache_is_keyed_by_every_compiled_source(tmp_path, monkeypatch):
+    """Numba checks a cached function against its own file only (numba#1833): a module's cache
+    directory is named after a hash of every file its compiled code can come from, so an edit of a
+    constant in a module the compiled code merely reads (here the reach tolerances) moves it."""
+    import shutil
+
+    from verifiedrmpc.intervals import jit
+    root = jit._PACKAGE
+    reach = os.path.join(root, "reach", "compiled.py")
+    files = {os.path.relpath(f, root) for f in jit.source_files(reach)}
+    for f in ("intervals/scalar.py", "intervals/kernel.py", "intervals/rounding.py", "intervals/jit.py",
+              "reach/compiled.py", "reach/tolerances.py", "sets/rigor.py"):
+        assert f in files, f
+    assert "rmpc/compiled.py" not in files and "report/__init__.py" not in files
+    copy = tmp_path / "verifiedrmpc"
+    shutil.copytree(root, copy, ignore=shutil.ignore_patterns("__pycache__"))
+    monkeypatch.setattr(jit, "_PACKAGE", str(copy))
+    copied = str(copy / "reach" / "compiled.py")
+    kernel_file = str(copy / "intervals" / "kernel.py")
+    before, kernel_before = jit.source_hash(copied), jit.source_hash(kernel_file)
+    path = copy / "reach" / "tolerances.py"
+    path.write_text(path.read_text().replace("PICARD_TIGHTEN = 2", "PICARD_TIGHTEN = 3"))
+    edited = jit.source_hash(copied)
+    assert edited != before and jit.source_hash(kernel_file) == kernel_before
+    path = copy / "intervals" / "scalar.py"
+    path.write_text(path.read_text().replace("FUZZ = 1e-8", "FUZZ = 2e-8"))
+    kernel_edited = jit.source_hash(kernel_file)
+    assert jit.source_hash(copied) != edited and kernel_edited != kernel_before
+    (copy / "report" / "__init__.py").write_text("# not compiled code\n")
+    assert jit.source_hash(kernel_file) == kernel_edited              # a file no compiled code comes from
+
+
+def test_every_compiled_function_is_cached_under_its_module_key():
+    from verifiedrmpc.intervals import jit
+    from verifiedrmpc.reach import compiled as reach_compiled
+    from verifiedrmpc.rmpc import compiled as rmpc_compiled
+    for module, name in ((kernel, "run_natural"), (kernel, "fused_step"), (reach_compiled, "_chain"),
+                         (reach_compiled, "_support_upper"), (rmpc_compiled, "_check_plan")):
+        where = getattr(module, name)._cache.cache_path
+        assert where.startswith(jit.cache_dir(module.__file__) + os.sep), (name, where)
+        assert os.path.basename(jit.cache_dir(module.__file__)).endswith("-" + jit.source_hash(module.__file__))
 
 
 def test_the_bit_pattern_steps_are_nextafter():
-    """kernel._up / _dn on 20,000 doubles of every magnitude, signed zeros, subnormals, ±inf, NaN."""
+    """The compiled outward step (kernel.step_up / step_dn compiled) on 20,000 doubles of every
+    magnitude, signed zeros, subnormals, ±inf, NaN, against math.nextafter."""
+    from verifiedrmpc.intervals import jit
     rng = np.random.default_rng(9)
     xs = list(rng.normal(size=20000) * 10.0 ** rng.integers(-320, 308, 20000))
     xs += [0.0, -0.0, 5e-324, -5e-324, 2.2250738585072014e-308, -2.2250738585072014e-308, 1.0, -1.0,
            1.7976931348623157e308, -1.7976931348623157e308, math.inf, -math.inf]
+    up = jit.compiled(kernel.step_up.py_func if hasattr(kernel.step_up, "py_func") else kernel.step_up)
+    dn = jit.compiled(kernel.step_dn.py_func if hasattr(kernel.step_dn, "py_func") else kernel.step_dn)
     for x in xs:
-        assert repr(kernel._up(x)) == repr(math.nextafter(x, math.inf)), x
-        assert repr(kernel._dn(x)) == repr(math.nextafter(x, -math.inf)), x
-    assert math.isnan(kernel._up(math.nan)) and math.isnan(kernel._dn(math.nan))
+        assert repr(up(x)) == repr(math.nextafter(x, math.inf)), x
+        assert repr(dn(x)) == repr(math.nextafter(x, -math.inf)), x
+    assert math.isnan(up(math.nan)) and math.isnan(dn(math.nan))
 
 
 def test_a_failing_compiled_path_hands_over_with_a_warning(monkeypatch):
