@@ -112,20 +112,22 @@ def summary(cert, plant_arg=None):
         return {"confirmed": 0, "of": 0, "text": f"not run: {exc}", "claims": [], "time_s": time.perf_counter() - t0}
     stated = [r for r in results if r["stated"] == "pass"]
     ok = sum(r["status"] == CONFIRMED for r in stated)
-    refuted = [r["id"] for r in results if r["status"] == REFUTED]
-    text = f"{ok}/{len(stated)} confirmed" + (f"; refuted: {', '.join(refuted)}" if refuted else "")
+    refuted = [r["id"] for r in results if r["status"] == REFUTED and r["stated"] != "fail"]
+    agreed = [r["id"] for r in results if r["status"] == REFUTED and r["stated"] == "fail"]
+    text = (f"{ok}/{len(stated)} confirmed" + (f"; refuted: {', '.join(refuted)}" if refuted else "") +
+            (f"; refuted as the certificate states: {', '.join(agreed)}" if agreed else ""))
     return {"confirmed": ok, "of": len(stated), "text": text, "time_s": time.perf_counter() - t0,
             "claims": [{k: r[k] for k in ("id", "status", "detail")} for r in results],
             "evidence": {r["id"]: r["evidence"] for r in results if r.get("evidence") and any(r["evidence"].values())}}
 
 
 def passed(results, cert=None):
-    """Exit 0 condition: nothing refuted, the given sets confirmed, every claim the certificate
-    marks *pass* confirmed; and for a certificate whose verdict is *certified*, every rigorous
+    """Exit 0 condition: nothing refuted that the certificate does not itself mark *fail*, the
+    given sets confirmed, every claim the certificate marks *pass* confirmed; and for a certificate whose verdict is *certified*, every rigorous
     claim present and either passed and confirmed or *not applicable* on both sides (a certified
     verdict with a claim skipped, inconclusive or missing is not confirmed)."""
-    if any(r["status"] == REFUTED for r in results):
-        return False
+    if any(r["status"] == REFUTED and r["stated"] != "fail" for r in results):
+        return False                   # (a claim the certificate itself fails may well be refuted)
     if any(r["id"] == "given_sets" and r["status"] != CONFIRMED for r in results):
         return False
     if not all(r["status"] == CONFIRMED for r in results if r["stated"] == "pass"):

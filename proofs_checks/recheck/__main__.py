@@ -1,7 +1,7 @@
 """``python -m proofs_checks.recheck CERT.json [--plant FILE]`` (also ``verifiedrmpc recheck``).
 
-Exit status: 0 when every claim the certificate marks *pass* is confirmed and none is refuted;
-1 otherwise; 2 on a malformed certificate or a plant that does not match it.
+Exit status: 0 when every claim the certificate marks *pass* is confirmed and none is refuted
+that it does not itself mark *fail*; 1 otherwise; 2 on a malformed certificate or a plant that does not match it.
 """
 
 import argparse

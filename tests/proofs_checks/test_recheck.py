@@ -264,3 +264,14 @@ def test_a_certified_verdict_with_claims_not_passed_is_never_exit_0(cert):
     results = recheck(c, only=["pf_nonempty"])
     assert passed(results) and not passed(results, c)
     assert passed(recheck(cert), cert)
+
+
+def test_a_refutation_of_a_claim_the_certificate_fails_is_agreement_not_an_error():
+    base = [{"id": "given_sets", "status": "confirmed", "stated": None},
+            {"id": "fl_derivation", "status": "confirmed", "stated": "pass"}]
+    agreed = base + [{"id": "z_sound", "status": "refuted", "stated": "fail"}]
+    assert passed(agreed, {"verdict": "refused"})
+    for stated in ("pass", "inconclusive", None):
+        assert not passed(base + [{"id": "z_sound", "status": "refuted", "stated": stated}], {"verdict": "refused"})
+    # a certified verdict never has a failed claim to agree with
+    assert not passed(agreed, {"verdict": "certified"})
