@@ -144,7 +144,7 @@ def _committed_certificates():
             if toml.exists():
                 plant = ["--plant", str(toml)]
         marks = []
-        if path.name == "two-link-arm-tuned.json":
+        if path.name in ("two-link-arm.json", "two-link-arm-tuned.json"):
             # a known gap, not a pass: the W check of the MIMO arm (4 states, 2 held inputs) is not
             # decided within the re-checker's 4096 pieces (docs/recheck.md)
             marks = [pytest.mark.xfail(strict=True, reason="w_sound not decided within the budget")]
