@@ -265,6 +265,34 @@ def _vertex_box(ctx):
     return plans, verts, B0, pieces, None if ok else "T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0 not decided"
 
 
+def _replay_plans(ctx, plans, verts, steps, slacks, terminal, P):
+    """Each vertex plan propagated exactly through ``z⁺ = A z + B v`` (the Brunovsky chains):
+    ``slacks(j, z_j, v_j)`` (the scheme's rows at step j) all ``>= 0`` for ``j < steps``, and the
+    point ``terminal(z_steps, plan)`` in P_f.  ``(None, smallest slack)``, or ``(status, why)``
+    at the first plan that breaks a row (refuted) or has the wrong length (not confirmed)."""
+    A, B = ctx.der.A, ctx.der.B
+    worst = None
+    for p, z0 in zip(plans, verts):
+        plan = [vec(row) for row in p["plan"]]
+        if len(plan) != steps:
+            return NOT, f"a plan has {len(plan)} inputs, the scheme's horizon asks for {steps}"
+        z = list(z0)
+        for j in range(steps):
+            low = min(slacks(j, z, plan[j]))
+            worst = low if worst is None else min(worst, low)
+            if low < 0:
+                return REFUTED, (f"the plan at the vertex {[fmt(v) for v in z0]} violates a row of step {j} by "
+                                 f"{fmt(-low)} (exact)")
+            z = [a + b for a, b in zip(matvec(A, z), matvec(B, plan[j]))]
+        end = terminal(z, plan)
+        for row, b in zip(P.H, P.h):
+            low = b - dot(row, end)
+            worst = min(worst, low)
+            if low < 0:
+                return REFUTED, f"the plan at the vertex {[fmt(v) for v in z0]} ends outside P_f (exact)"
+    return None, worst
+
+
 def _paper_initial_feasibility(ctx):
     """Paper scheme: at each vertex ẑ of B0 the plan ``(v_0 … v_N)`` meets, exactly,
     ``z̄_j ∈ Z ⊖ ⊕_{i<j} L_i Ŵ_max ⊖ (−Ẽ_max)`` (j = 0 … N), ``v_j ∈ V_j ⊖ ⊕_{i<j} K L_i Ŵ_max``
@@ -301,30 +329,14 @@ def _paper_initial_feasibility(ctx):
         g_input.append([b - a for b, a in zip(bv, accv)])
         KL = matmul(K, L[j])
         accv = [a + h(d, KL) for a, d in zip(accv, dirs_v)]
-    P = Polytope(P_set["A"], P_set["b"])
-    A, B = ctx.der.A, ctx.der.B
-    worst = None
-    for p, z0 in zip(plans, verts):
-        plan = [vec(row) for row in p["plan"]]
-        if len(plan) != N + 1:
-            return NOT, f"a plan has {len(plan)} inputs, the paper scheme's has N + 1 = {N + 1}"
-        z = list(z0)
-        for j in range(N + 1):
-            vals = z + [-x for x in z]
-            slacks = [g - v for g, v in zip(g_state[j], vals)]
-            if j < N:
-                slacks += [g - v for g, v in zip(g_input[j], plan[j] + [-x for x in plan[j]])]
-            low = min(slacks)
-            worst = low if worst is None else min(worst, low)
-            if low < 0:
-                return REFUTED, f"the plan at the vertex {[fmt(v) for v in z0]} violates a row of step {j} (exact)"
-            z = [a + b for a, b in zip(matvec(A, z), matvec(B, plan[j]))]
-        ext = z + plan[N]                             # (z̄_{N+1}, v_N)
-        for row, b in zip(P.H, P.h):
-            low = b - dot(row, ext)
-            worst = min(worst, low)
-            if low < 0:
-                return REFUTED, f"the plan at the vertex {[fmt(v) for v in z0]} ends outside P_f (exact)"
+    def slacks(j, z, v):
+        out = [g - x for g, x in zip(g_state[j], z + [-x for x in z])]
+        return out + ([g - x for g, x in zip(g_input[j], v + [-x for x in v])] if j < N else [])
+
+    status, worst = _replay_plans(ctx, plans, verts, N + 1, slacks, lambda z, plan: z + plan[N],
+                                  Polytope(P_set["A"], P_set["b"]))
+    if status is not None:
+        return status, worst
     return CONFIRMED, (f"every one of the {len(plans)} vertex plans meets the global state and input rows (formed here "
                        f"from Z, Ŵ_max = W ⊕ Ẽ_max ⊕ (−A Ẽ_max) ⊕ ±ε, Ẽ_max, the input boxes) and P_f exactly "
                        f"(smallest slack {fmt(worst)}); T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0 ({pieces_text(pieces)}); by "
@@ -363,30 +375,16 @@ def initial_feasibility(ctx):
         t_hi.append(a + zonotope_support(ck, *Et))
         t_lo.append(b + zonotope_support([-x for x in ck], *Et))
     boxes = [(vec(lo), vec(hi)) for lo, hi in (ctx.ctrl.get("initial_input_boxes") or {}).get("boxes") or []]
-    A, B = ctx.der.A, ctx.der.B
-    N = int(ctx.ctrl["N"])
-    worst = None
-    for p, z0 in zip(plans, verts):
-        plan = [vec(row) for row in p["plan"]]
-        if len(plan) != N:
-            return NOT, f"a plan has {len(plan)} steps, the horizon is {N}"
-        z = list(z0)
-        for j in range(N):
-            slacks = [g_hi[i] - z[i] for i in range(n)] + [z[i] - g_lo[i] for i in range(n)]
-            Vj = boxes[j] if j < len(boxes) else V
-            vlo, vhi = (Vj if j == 0 else ([a + t for a, t in zip(Vj[0], t_lo)], [b - t for b, t in zip(Vj[1], t_hi)]))
-            slacks += [vhi[i] - plan[j][i] for i in range(m)] + [plan[j][i] - vlo[i] for i in range(m)]
-            low = min(slacks)
-            worst = low if worst is None else min(worst, low)
-            if low < 0:
-                return REFUTED, (f"the plan at the vertex {[fmt(v) for v in z0]} violates a row of step {j} by "
-                                 f"{fmt(-low)} (exact)")
-            z = [a + b for a, b in zip(matvec(A, z), matvec(B, plan[j]))]
-        for row, b in zip(P.H, P.h):
-            low = b - dot(row, z)
-            worst = min(worst, low)
-            if low < 0:
-                return REFUTED, f"the plan at the vertex {[fmt(v) for v in z0]} ends outside P_f (exact)"
+
+    def slacks(j, z, v):
+        Vj = boxes[j] if j < len(boxes) else V
+        vlo, vhi = (Vj if j == 0 else ([a + t for a, t in zip(Vj[0], t_lo)], [b - t for b, t in zip(Vj[1], t_hi)]))
+        return ([g_hi[i] - z[i] for i in range(n)] + [z[i] - g_lo[i] for i in range(n)] +
+                [vhi[i] - v[i] for i in range(m)] + [v[i] - vlo[i] for i in range(m)])
+
+    status, worst = _replay_plans(ctx, plans, verts, int(ctx.ctrl["N"]), slacks, lambda z, plan: z, P)
+    if status is not None:
+        return status, worst
     return CONFIRMED, (f"every one of the {len(plans)} vertex plans meets Z ⊖ S, the input boxes (V_0 at j = 0, "
                        f"then ⊖ K(S ⊕ Ẽ_max)) and P_f exactly (smallest slack {fmt(worst)}); "
                        f"T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0 ({pieces_text(pieces)}); by convexity every start in B0 is feasible")
