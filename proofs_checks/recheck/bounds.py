@@ -7,7 +7,8 @@ from math import factorial
 
 import sympy
 
-from .balls import bisect_until, compile_expr, Enclosure, endpoints, evaluate, exact, SecondOrder, Undecided
+from .balls import (bisect_until, compile_expr, compile_many, Enclosure, endpoints, evaluate, exact, interval,
+                    SecondOrder, Undecided)
 from .context import (axes_of, balls_of, box_add, box_hull, box_inside, BUDGET, CONFIRMED, IMAGE_CELLS,
                        IMAGE_SUBSTEPS, intersect, linear_range, NOT, pieces_text, REACH_BUDGET,
                        REACH_SUBSTEPS, REFUTED, SUBSTEPS, W_BUDGET, within)
@@ -318,13 +319,139 @@ class _Tiered:
         return self.second(lo, hi)
 
 
+def _product_range(E, p, q):
+    """The range of ``e_p e_q`` over the box ``E`` (exact rationals; ``e_p²`` from 0)."""
+    if p == q:
+        top = max(abs(E[0][p]), abs(E[1][p]))
+        lo = Fraction(0) if E[0][p] <= 0 <= E[1][p] else min(abs(E[0][p]), abs(E[1][p])) ** 2
+        return interval(lo, top * top)
+    c = [a * b for a in (E[0][p], E[1][p]) for b in (E[0][q], E[1][q])]
+    return interval(min(c), max(c))
+
+
+def _remainder(hessian, e_products):
+    """``½ Σ_pq ∂²ν/∂x_p∂x_q(ζ) e_p e_q`` (the upper triangle, off-diagonal pairs counted twice in
+    ``e_products``); not finite → undecided."""
+    total = exact(0)
+    for h, ee in zip(hessian, e_products):
+        total = total + h * ee
+    if not total.is_finite():
+        raise Undecided("the e-remainder is not finite on this piece")
+    return total / 2
+
+
+def _stated_witness(ctx, claim_id, omega, E, U):
+    """The certificate's own witness ``{x, e, u}`` of a failed claim, as exact rationals
+    ``(x + u, e)`` clipped into Ω' × U and E (a witness is written in floats: a vertex of E may
+    round outside it; the clipped point is a point of the sets, so what is proven there holds);
+    None when the certificate has none (it is only ever evaluated)."""
+    for c in ctx.cert.get("claims") or []:
+        w = c.get("witness") if c.get("id") == claim_id else None
+        if not isinstance(w, dict) or not all(isinstance(w.get(k), list) for k in ("x", "e", "u")):
+            continue
+        try:
+            x, e, u = ([Fraction(v) for v in w[k]] for k in ("x", "e", "u"))
+        except (TypeError, ValueError, OverflowError):
+            return None
+        if len(x) == ctx.n and len(e) == ctx.n and len(u) == len(U[0]):
+            return _clip(x, omega) + _clip(u, U), _clip(e, E)
+    return None
+
+
+def _clip(point, box):
+    return [min(max(v, lo), hi) for v, lo, hi in zip(point, box[0], box[1])]
+
+
+class Mismatch:
+    """Enclosures of the one-period sampled-data mismatch ``w`` row by row (the derivation is
+    :func:`w_sound`'s docstring): :meth:`rows` on a piece of Ω' × U with e in a box."""
+
+    def __init__(self, ctx):
+        xs, us = ctx.der.states, list(ctx.plant.inputs)
+        self.n, self.m = n, m = ctx.n, len(us)
+        field = list(ctx.plant.f + ctx.plant.G * sympy.Matrix(us))
+        self.tau = tau = ctx.tau
+        es = list(sympy.symbols(" ".join(f"e_{k}" for k in range(n)), real=True)) if n > 1 else [sympy.Symbol("e_0", real=True)]
+        self.pairs = [(p, q) for p in range(n) for q in range(p, n)]
+        tau_s = sympy.Rational(tau.numerator, tau.denominator)
+        self.outputs, slopes = [], []
+        for i, r in enumerate(ctx.der.degrees):
+            nu = ctx.der.b[i] + sum((ctx.der.R[i, k] * us[k] for k in range(m)), sympy.Integer(0))
+            a = sum((sympy.diff(nu, x) * fx for x, fx in zip(xs, field)), sympy.Integer(0))
+            beta = sum((sympy.diff(a, x) * fx for x, fx in zip(xs, field)), sympy.Integer(0))
+            linear = -sum((sympy.diff(nu, x) * e for x, e in zip(xs, es)), sympy.Integer(0))
+            # per row (position k from the chain's end) the linear part of the e-difference and
+            # the drift in one expression, −∇ₓν(x)·e + τ/(k+2) L_F ν(x), in a second-order Taylor
+            # form: it keeps the correlation of the two through x and u (enclosed apart in
+            # mean-value forms, their sum stayed 5-9 % above the tool's W on the coupled
+            # oscillators after 4096 pieces)
+            rows = [_Tiered(linear + tau_s / (r - j + 1) * a, xs + us + es, range(2 * n + m)) for j in range(r)]
+            self.outputs.append((r, rows, compile_expr(beta, xs + us), [compile_expr(ctx.der.R[i, k], xs) for k in range(m)],
+                                 compile_many([sympy.diff(nu, xs[p], xs[q]) for p, q in self.pairs], xs + us)))
+            slopes += [sympy.diff(nu, x) for x in xs]
+        self.slopes = compile_many(slopes, xs + us)
+        self.flow = Flow(ctx.plant)
+        self.u_round = Fraction(ctx.ctrl.get("u_rounding") or 0)
+
+    def rows(self, lo, hi, E, tier):
+        """``[(w_lo, w_hi), …]`` (exact rationals), one per row of z, enclosing the mismatch from
+        every ``x`` in ``lo[:n]..hi[:n]``, held input in ``lo[n:]..hi[n:]``, estimate error in the
+        box ``E``; ``tier`` 0 is the mean-value form of the main term, 1 its second-order form.
+        Raises :class:`Undecided` where an enclosure is not finite."""
+        n, tau = self.n, self.tau
+        x_lo, x_hi, u_lo, u_hi = lo[:n], hi[:n], lo[n:], hi[n:]
+        # ξ lies on the piece's own one-period tube under the piece's inputs
+        tube = self.flow.apriori((x_lo, x_hi), (u_lo, u_hi), tau)
+        tb = balls_of(list(tube[0]) + list(u_lo), list(tube[1]) + list(u_hi))
+        # ζ between x and x + e: the hull of the piece and the piece ⊕ E, inputs held
+        zeta = balls_of([min(a, a + d) for a, d in zip(x_lo, E[0])] + list(u_lo),
+                        [max(a, a + d) for a, d in zip(x_hi, E[1])] + list(u_hi))
+        # e_p e_q over E (e_p² from 0), each off-diagonal pair twice
+        e_products = [_product_range(E, p, q) * (1 if p == q else 2) for p, q in self.pairs]
+        point = (list(x_lo) + list(u_lo) + list(E[0]), list(x_hi) + list(u_hi) + list(E[1]))
+        out = []
+        for r, rows, beta_fn, gains, hessian in self.outputs:
+            beta = endpoints(evaluate([beta_fn], tb)[0])
+            rem = endpoints(_remainder(hessian(zeta), e_products))
+            gb = [endpoints(v) for v in evaluate(gains, balls_of(x_lo, x_hi))]
+            rnd = sum((max(abs(g[0]), abs(g[1])) for g in gb), Fraction(0)) * self.u_round
+            for j in range(r):
+                k = r - 1 - j
+                c0, c2 = tau ** (k + 1) / factorial(k + 1), tau ** (k + 3) / factorial(k + 3)
+                g = endpoints(rows[j](*point, tier=tier)[0])
+                out.append((c0 * (g[0] - rem[1]) + c2 * beta[0] - c0 * rnd, c0 * (g[1] - rem[0]) + c2 * beta[1] + c0 * rnd))
+        return out
+
+    def worst_errors(self, centre, E):
+        """e = 0 and, per output, the vertices of E that make ``−∇ₓν·e`` largest and smallest
+        at ``centre`` (where a mismatch outside W is likeliest)."""
+        n = self.n
+        out = [[Fraction(0)] * n]
+        try:
+            d = [endpoints(v) for v in self.slopes(balls_of(centre, centre))]
+        except Undecided:
+            return out
+        for i in range(len(self.outputs)):
+            up = [E[0][p] if g[0] > 0 else E[1][p] for p, g in enumerate(d[i * n:(i + 1) * n])]
+            out += [up, [E[0][p] + E[1][p] - v for p, v in enumerate(up)]]
+        return out
+
+
 def w_sound(ctx):
     """``W ⊇ W_sound``: for output ``i`` (chain length ``r``) and position ``j``, with
     ``ν = b + R u`` and ``k = r − j``, the mismatch of one period is
     ``w_ij = ∫₀^τ (τ−s)^k/k! (ν(x(s)) − ν(x̂)) ds`` (``u`` held, ``x̂ = x + e``), and
     ``ν(x(s)) − ν(x̂) = (ν(x) − ν(x + e)) + s L_F ν(x) + s²/2 L_F² ν(ξ)`` (F = f + G u, ξ on the
     one-period tube), so ``w_ij ∈ c₀ (ν(x) − ν(x+e)) + c₁ L_F ν(x) + c₂ L_F² ν(tube)`` with
-    ``c_p = τ^{k+1+p}/(k+1+p)!``, plus ``c₀ |R| ū`` for the rounding ``ū`` of the applied input."""
+    ``c_p = τ^{k+1+p}/(k+1+p)!``, plus ``c₀ |R| ū`` for the rounding ``ū`` of the applied input.
+
+    The e-difference is not enclosed as a difference (two wide enclosures of nearly equal values
+    do not cancel: on the two-link arm its Hessian in q₂ alone was 20 times W) but by Taylor's
+    formula in ``e`` with Lagrange's remainder, ``ν(x) − ν(x+e) = −∇ₓν(x)·e − ½ eᵀ∇ₓ²ν(ζ)e``,
+    ``ζ`` on the segment from ``x`` to ``x + e`` (so in hull(piece, piece ⊕ E)); the linear part
+    joins the drift in one expression (second-order Taylor form in (x, u, e)), the remainder is
+    enclosed on that hull.  A point (the certificate's own witness of a failed claim, or a
+    piece's centre with a vertex of E) whose enclosure lies outside W refutes."""
     if ctx.sets.get("D") is not None:
         return NOT, "a plant with an exogenous disturbance D is not re-checked yet"
     W = ctx.box("W") or ctx.box("W_sound")
@@ -332,92 +459,62 @@ def w_sound(ctx):
     E, U = ctx.given("E", False), ctx.given("U", False)
     if W is None or omega is None or E is None or U is None:
         return NOT, f"no W box, Ω', E or U: {why}"
-    xs, us = ctx.der.states, list(ctx.plant.inputs)
-    n, m = ctx.n, len(us)
-    field = list(ctx.plant.f + ctx.plant.G * sympy.Matrix(us))
-    tau = ctx.tau
-    es = list(sympy.symbols(" ".join(f"e_{k}" for k in range(n)), real=True)) if n > 1 else [sympy.Symbol("e_0", real=True)]
-    shift = dict(zip(xs, [x + e for x, e in zip(xs, es)]))
-    terms = []
-    for i, r in enumerate(ctx.der.degrees):
-        nu = ctx.der.b[i] + sum((ctx.der.R[i, k] * us[k] for k in range(m)), sympy.Integer(0))
-        a = sum((sympy.diff(nu, x) * fx for x, fx in zip(xs, field)), sympy.Integer(0))
-        beta = sum((sympy.diff(a, x) * fx for x, fx in zip(xs, field)), sympy.Integer(0))
-        terms.append((r, nu - nu.xreplace(shift), a, beta, [ctx.der.R[i, k] for k in range(m)]))
-    flow = Flow(ctx.plant)
-    u_round = Fraction(ctx.ctrl.get("u_rounding") or 0)
-    vars_ = xs + us + es
-    # per row (position k from the chain's end) the e-difference and the drift in one
-    # expression, c0 (ν(x) − ν(x+e) + τ/(k+2) L_F ν(x)), in a second-order Taylor form: it keeps
-    # the correlation of the two through x and u (enclosed apart in mean-value forms, their sum
-    # stayed 5-9 % above the tool's W on the coupled oscillators after 4096 pieces; this form
-    # decides it in 667)
-    tau_s = sympy.Rational(tau.numerator, tau.denominator)
-    encs = [(r, [_Tiered(d_e + tau_s / (r - j + 1) * a, vars_, range(n + m)) for j in range(r)], compile_expr(beta, xs + us),
-             [compile_expr(g, xs) for g in gains]) for r, d_e, a, beta, gains in terms]
+    n, us = ctx.n, list(ctx.plant.inputs)
+    mismatch = Mismatch(ctx)
 
-    def coeff(k, p):
-        return tau ** (k + 1 + p) / factorial(k + 1 + p)
-
-    def holds(lo, hi):
-        verdict = bounds_inside(lo, hi, E)
-        if verdict is None:
-            # at the piece's centre with e = 0: a mismatch proven outside W refutes the claim
-            centre = [(Fraction(a) + Fraction(b)) / 2 for a, b in zip(lo, hi)]
-            zero = ([Fraction(0)] * n, [Fraction(0)] * n)
-            if bounds_inside(centre, centre, zero, outside=True):
-                return False
-        return verdict
-
-    def bounds_inside(lo, hi, E, outside=False):
-        """True when the piece's enclosure of w lies in W; with ``outside``, True when it lies,
-        in some coordinate, entirely outside W; None otherwise."""
-        x_lo, x_hi, u_lo, u_hi = lo[:n], hi[:n], lo[n:], hi[n:]
+    def inside(lo, hi):
+        """True when the enclosure lies in W (the cheap form first, row by row)."""
         try:
-            # ξ lies on the piece's own one-period tube under the piece's inputs
-            tube = flow.apriori((x_lo, x_hi), (u_lo, u_hi), tau)
-            tb = balls_of(list(tube[0]) + list(u_lo), list(tube[1]) + list(u_hi))
-            betas = [endpoints(evaluate([fb], tb)[0]) for _, _, fb, _ in encs]
+            tiers = [mismatch.rows(lo, hi, E, 0)]
+            for row, (w_lo, w_hi) in enumerate(tiers[0]):
+                if not (W[0][row] <= w_lo and w_hi <= W[1][row]):
+                    if len(tiers) == 1:
+                        tiers.append(mismatch.rows(lo, hi, E, 1))
+                    w_lo, w_hi = tiers[1][row]
+                    if not (W[0][row] <= w_lo and w_hi <= W[1][row]):
+                        return None
         except Undecided:
             return None
-        row = 0
-        point = (list(x_lo) + list(u_lo) + list(E[0]), list(x_hi) + list(u_hi) + list(E[1]))
-        for (r, rows, _, gains), beta in zip(encs, betas):
-            try:
-                gb = [endpoints(v) for v in evaluate(gains, balls_of(x_lo, x_hi))]
-            except Undecided:
-                return None
-            rnd = sum((max(abs(g[0]), abs(g[1])) for g in gb), Fraction(0)) * u_round
-            for j in range(r):
-                k = r - 1 - j
-                c0, c2 = coeff(k, 0), coeff(k, 2)
-                for tier in (0, 1):
-                    try:
-                        g = endpoints(rows[j](*point, tier=tier)[0])
-                    except Undecided:
-                        return None
-                    w_lo = c0 * g[0] + c2 * beta[0] - c0 * rnd
-                    w_hi = c0 * g[1] + c2 * beta[1] + c0 * rnd
-                    if outside and (w_lo > W[1][row] or w_hi < W[0][row]):
-                        return True
-                    if not outside and W[0][row] <= w_lo and w_hi <= W[1][row]:
-                        break
-                else:
-                    return None
-                row += 1
-        return None if outside else True
+        return True
 
-    status, pieces, piece = bisect_until(list(omega[0]) + list(U[0]), list(omega[1]) + list(U[1]), holds, W_BUDGET)
+    def outside(point, e):
+        """True when at the point (x, u) with the error e the mismatch lies, in some row, entirely
+        outside W (on a point both forms are the value: the mean-value form suffices)."""
+        try:
+            got = mismatch.rows(point, point, (e, e), 0)
+        except Undecided:
+            return False
+        return any(w_lo > W[1][row] or w_hi < W[0][row] for row, (w_lo, w_hi) in enumerate(got))
+
+    witness = {}
+
+    def holds(lo, hi):
+        verdict = inside(lo, hi)
+        if verdict is None:
+            centre = [(Fraction(a) + Fraction(b)) / 2 for a, b in zip(lo, hi)]
+            for e in mismatch.worst_errors(centre, E):
+                if outside(centre, e):
+                    witness.update(point=centre, e=e)
+                    return False
+        return verdict
+
+    stated = _stated_witness(ctx, "w_sound", omega, E, U)
+    if stated is not None and outside(*stated):
+        witness.update(point=stated[0], e=stated[1])
+        status, pieces = "refuted", 0
+    else:
+        status, pieces, _ = bisect_until(list(omega[0]) + list(U[0]), list(omega[1]) + list(U[1]), holds, W_BUDGET)
     if status == "refuted":
-        centre = [(Fraction(a) + Fraction(b)) / 2 for a, b in zip(*piece)]
+        centre = witness["point"]
         where = ", ".join(f"{v} = {float(c):.6g}" for v, c in zip(list(ctx.plant.states) + us, centre))
-        stated = ctx.box("Omega", ctx.cert.get("regions") or {})
-        inside = stated is not None and box_inside((centre[:n], centre[:n]), stated)
-        return (REFUTED if inside else NOT), (f"at ({where}), e = 0, the one-period mismatch lies outside W "
-                                              f"(proven){'' if inside else ', at a point outside the certificate Ω'}")
+        region = ctx.box("Omega", ctx.cert.get("regions") or {})
+        in_region = region is not None and box_inside((centre[:n], centre[:n]), region)
+        e_text = ", ".join(f"{float(v):.6g}" for v in witness["e"])
+        return (REFUTED if in_region else NOT), (f"at ({where}), e = ({e_text}), the one-period mismatch lies outside W "
+                                                 f"(proven){'' if in_region else ', at a point outside the certificate Ω'}")
     if status != "proven":
         return NOT, f"W ⊇ the sampled-data mismatch over Ω' × E × U not decided within {W_BUDGET} pieces"
     return CONFIRMED, (f"W contains the one-period mismatch over Ω' × E × U ({pieces_text(pieces)} of Ω' × U; "
-                       "Taylor in s to order 2, a second-order Taylor form in (x, u) where the mean-value form does not decide, the applied input's rounding included)")
-
-
+                       "Taylor in s to order 2; the e-difference by Taylor in e with its Lagrange remainder; a "
+                       "second-order Taylor form in (x, u, e) where the mean-value form does not decide; the applied "
+                       "input's rounding included)")

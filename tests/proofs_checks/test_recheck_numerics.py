@@ -143,12 +143,7 @@ def _committed_certificates():
             toml = path.with_suffix(".toml") if path.stem.endswith("-tuned") else ROOT / "docs" / "gallery" / f"{path.stem}.toml"
             if toml.exists():
                 plant = ["--plant", str(toml)]
-        marks = []
-        if path.name in ("two-link-arm.json", "two-link-arm-tuned.json"):
-            # a known gap, not a pass: the W check of the MIMO arm (4 states, 2 held inputs) is not
-            # decided within the re-checker's 4096 pieces (docs/recheck.md)
-            marks = [pytest.mark.xfail(strict=True, reason="w_sound not decided within the budget")]
-        out.append(pytest.param(path, plant, id=str(path.relative_to(ROOT / "reports")), marks=marks))
+        out.append(pytest.param(path, plant, id=str(path.relative_to(ROOT / "reports"))))
     return out
 
 
