@@ -51,6 +51,12 @@ def _check_tube(ctx):
     status, detail = verify_tube_terminal(P, Acl_lo, Acl_hi, Y)
     text = (f"{P.n_constraints} facets; (A+BK)P_f ⊆ P_f, P_f ⊆ Z ⊖ S and K P_f ⊆ V_inner_global ⊖ K(S ⊕ Ẽ_max): "
             f"{status} (smallest verified margin {detail.get('min_margin_lower_bound', float('nan')):.3g})")
+    failed = detail.get("containment") or {}
+    if detail.get("contained_in_Y") == "fail" and "row" in failed:
+        # the rows of Y_T: [I; −I] (Z ⊖ S), then [K; −K] (the input rows)
+        row, n = int(failed["row"]), P.A.shape[1]
+        part = f"Z ⊖ S (row {row})" if row < 2 * n else f"V_inner_global ⊖ K(S ⊕ Ẽ_max) (input row {row - 2 * n})"
+        text += f"; P_f leaves {part} by at least {failed.get('violation_lower_bound', float('nan')):.3g}"
     return _result(status, detail, text)
 
 

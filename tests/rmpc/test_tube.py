@@ -114,6 +114,16 @@ def test_a_terminal_set_leaving_Z_minus_S_fails(di):
     P = di.sets["P_f"]
     res = cp_invariant.check(_ctx(_with_set(di, "P_f", HPolytope(P.A, P.b * 3.0))))
     assert res["status"] == "fail", res["detail"]
+    # (A+BK)P_f ⊆ P_f is homogeneous, so only the containment fails: the named part is Z ⊖ S
+    assert "P_f leaves Z ⊖ S (row" in res["detail"], res["detail"]
+    w = np.asarray(res["witness"], dtype=float)
+    S, Z = di.sets["S"], di.sets["Z"]
+    h_S = np.array([float(S.support(np.eye(len(w))[i] * sgn)) for sgn in (1, -1) for i in range(len(w))])
+    # the witness lies in P_f and outside Z ⊖ S in some coordinate (float check of a float witness
+    # with a margin of a millionth of Z's scale: a witness, not a proof)
+    assert np.all(P.A @ w <= 3.0 * P.b + 1e-9 * np.abs(P.b).max())
+    limit = np.concatenate([np.asarray(Z.upper), -np.asarray(Z.lower)]) - h_S
+    assert np.any(np.concatenate([w, -w]) > limit + 1e-6 * np.abs(limit).max())
 
 
 def test_a_lambda_outside_the_unit_interval_is_rejected(di):
