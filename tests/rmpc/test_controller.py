@@ -76,6 +76,17 @@ def test_mimo_closed_loop_trajectories():
     assert _closed_loop_checks(d, 30, 10, seed0=2000) > 2000
 
 
+def test_the_default_plant_in_closed_loop_under_the_tube_scheme():
+    """The default manipulator (tube scheme, E = 0.75°): the same checks on 40 runs x 25 steps
+    from corners, faces and the interior of X0, every strategy (the greedy worst case over the
+    vertices of E against the next step's margins among them); the applied input is never
+    outside U and every step had a verified input."""
+    d = design_of("manipulator")
+    assert d.ok, d.reasons
+    assert d.controller["scheme"] == "tube"
+    assert _closed_loop_checks(d, 40, 25, seed0=3000) > 1000
+
+
 def test_converges_to_the_terminal_set(manipulator):
     d = manipulator
     rec = run_closed_loop(d, Controller(d), 60, "adversarial", seed=5)
