@@ -9,10 +9,9 @@ import sympy
 
 from .balls import (bisect_until, compile_expr, compile_many, Enclosure, endpoints, evaluate, exact, interval,
                     SecondOrder, Undecided)
-from .context import (axes_of, balls_of, box_add, box_hull, box_inside, BUDGET, CONFIRMED, IMAGE_CELLS,
+from .context import (axes_of, balls_of, flow_of, box_add, box_hull, box_inside, BUDGET, CONFIRMED, IMAGE_CELLS,
                        IMAGE_SUBSTEPS, intersect, linear_range, NOT, pieces_text, REACH_BUDGET,
                        REACH_SUBSTEPS, REFUTED, SUBSTEPS, W_BUDGET, within)
-from .flow import Flow
 from .invariance import zonotope_of
 from .linear import dot, vec
 from .preimage import preimage
@@ -112,7 +111,9 @@ def v_inner_sound(ctx):
     Rs = [Rs[0]] + [_clip_faces(R, stated, omega) for R in Rs[1:]]
     if not box_inside(X0, Rs[0]):
         return REFUTED, detail + "; the first reach set does not contain X0"
-    flow, U = Flow(ctx.plant), ctx.given("U", False)
+    flow, U = flow_of(ctx), ctx.given("U", False)
+    if flow is None:
+        return NOT, detail + "; the plant's disturbance D is not a box (not re-checked yet)"
     tau, Rt, own = ctx.tau, Rs[0], 0
     for t, (vlo, vhi) in enumerate(boxes):
         RE = intersect(box_add(Rt, E), omE)
@@ -198,7 +199,9 @@ def intersample(ctx):
     X = ctx.given("X", True)
     if omega is None or X is None:
         return NOT, f"no Ω' or X is not a box: {why}"
-    flow, U = Flow(ctx.plant), ctx.given("U", False)
+    flow, U = flow_of(ctx), ctx.given("U", False)
+    if flow is None:
+        return NOT, "the plant's disturbance D is not a box (not re-checked yet)"
     tau = ctx.tau
 
     def holds(lo, hi):
@@ -329,6 +332,15 @@ def _product_range(E, p, q):
     return interval(min(c), max(c))
 
 
+def _dot_ranges(a, b):
+    """``Σ a_i b_i`` over exact rational ranges ``(lo, hi)``."""
+    lo = hi = Fraction(0)
+    for (a0, a1), (b0, b1) in zip(a, b):
+        c = [a0 * b0, a0 * b1, a1 * b0, a1 * b1]
+        lo, hi = lo + min(c), hi + max(c)
+    return lo, hi
+
+
 def _remainder(hessian, e_products):
     """``½ Σ_pq ∂²ν/∂x_p∂x_q(ζ) e_p e_q`` (the upper triangle, off-diagonal pairs counted twice in
     ``e_products``); not finite → undecided."""
@@ -374,6 +386,8 @@ class Mismatch:
         es = list(sympy.symbols(" ".join(f"e_{k}" for k in range(n)), real=True)) if n > 1 else [sympy.Symbol("e_0", real=True)]
         self.pairs = [(p, q) for p in range(n) for q in range(p, n)]
         tau_s = sympy.Rational(tau.numerator, tau.denominator)
+        # with a disturbance d(t) ∈ D: first order in s (Taylor's formula in s would need ḋ)
+        self.D = ctx.given("D", False) if ctx.plant.sets.get("D") is not None else None
         self.outputs, slopes = [], []
         for i, r in enumerate(ctx.der.degrees):
             nu = ctx.der.b[i] + sum((ctx.der.R[i, k] * us[k] for k in range(m)), sympy.Integer(0))
@@ -385,12 +399,15 @@ class Mismatch:
             # form: it keeps the correlation of the two through x and u (enclosed apart in
             # mean-value forms, their sum stayed 5-9 % above the tool's W on the coupled
             # oscillators after 4096 pieces)
-            rows = [_Tiered(linear + tau_s / (r - j + 1) * a, xs + us + es, range(2 * n + m)) for j in range(r)]
+            drift = [tau_s / (r - j + 1) * a if self.D is None else sympy.Integer(0) for j in range(r)]
+            rows = [_Tiered(linear + drift[j], xs + us + es, range(2 * n + m)) for j in range(r)]
             self.outputs.append((r, rows, compile_expr(beta, xs + us), [compile_expr(ctx.der.R[i, k], xs) for k in range(m)],
                                  compile_many([sympy.diff(nu, xs[p], xs[q]) for p, q in self.pairs], xs + us)))
             slopes += [sympy.diff(nu, x) for x in xs]
         self.slopes = compile_many(slopes, xs + us)
-        self.flow = Flow(ctx.plant)
+        self.field = compile_many(field, xs + us)
+        self.M = compile_many(list(ctx.der.M), xs)
+        self.flow = flow_of(ctx)
         self.u_round = Fraction(ctx.ctrl.get("u_rounding") or 0)
 
     def rows(self, lo, hi, E, tier):
@@ -409,18 +426,46 @@ class Mismatch:
         # e_p e_q over E (e_p² from 0), each off-diagonal pair twice
         e_products = [_product_range(E, p, q) * (1 if p == q else 2) for p, q in self.pairs]
         point = (list(x_lo) + list(u_lo) + list(E[0]), list(x_hi) + list(u_hi) + list(E[1]))
-        out = []
-        for r, rows, beta_fn, gains, hessian in self.outputs:
-            beta = endpoints(evaluate([beta_fn], tb)[0])
+        if self.D is not None:
+            first, direct = self._disturbed(tb, tube)
+        out, offset = [], 0
+        for i, (r, rows, beta_fn, gains, hessian) in enumerate(self.outputs):
+            if self.D is None:
+                beta, c_beta = endpoints(evaluate([beta_fn], tb)[0]), 3      # c₂ L_F² ν(tube)
+            else:
+                beta, c_beta = first[i], 2                                   # c₁ ∇ₓν(tube)·(F + D)
             rem = endpoints(_remainder(hessian(zeta), e_products))
             gb = [endpoints(v) for v in evaluate(gains, balls_of(x_lo, x_hi))]
             rnd = sum((max(abs(g[0]), abs(g[1])) for g in gb), Fraction(0)) * self.u_round
             for j in range(r):
                 k = r - 1 - j
-                c0, c2 = tau ** (k + 1) / factorial(k + 1), tau ** (k + 3) / factorial(k + 3)
+                c0, cb = tau ** (k + 1) / factorial(k + 1), tau ** (k + c_beta) / factorial(k + c_beta)
                 g = endpoints(rows[j](*point, tier=tier)[0])
-                out.append((c0 * (g[0] - rem[1]) + c2 * beta[0] - c0 * rnd, c0 * (g[1] - rem[0]) + c2 * beta[1] + c0 * rnd))
+                lo_, hi_ = c0 * (g[0] - rem[1]) + cb * beta[0] - c0 * rnd, c0 * (g[1] - rem[0]) + cb * beta[1] + c0 * rnd
+                if self.D is not None:
+                    # ∫ (τ−s)^p/p! (M d)_{j+p} ds over p = 0..k, (M d) over the tube × D
+                    for p in range(k + 1):
+                        c = tau ** (p + 1) / factorial(p + 1)
+                        lo_, hi_ = lo_ + c * direct[offset + j + p][0], hi_ + c * direct[offset + j + p][1]
+                out.append((lo_, hi_))
+            offset += r
         return out
+
+    def _disturbed(self, tb, tube):
+        """With d(t) ∈ D: per output, ``∇ₓν(tube)·(F(tube, u) + D)`` (so that
+        ``ν(x(s)) − ν(x) ∈ s ·`` that, by the mean value theorem on the tube), and per row of z
+        the range of ``(M(x) d)`` over the tube × D.  The products with D are formed on exact
+        endpoints: a ball of D's width carries a 30-bit radius, 1e-9 of D, where W may be tight
+        to the last bits (a D-only mismatch)."""
+        n = self.n
+        F = [endpoints(v) for v in self.field(tb)]
+        speed = [(f[0] + a, f[1] + b) for f, a, b in zip(F, self.D[0], self.D[1])]
+        grads = [endpoints(v) for v in self.slopes(tb)]
+        first = [_dot_ranges(grads[i * n:(i + 1) * n], speed) for i in range(len(self.outputs))]
+        M = [endpoints(v) for v in self.M(balls_of(tube[0], tube[1]))]
+        D = list(zip(self.D[0], self.D[1]))
+        direct = [_dot_ranges(M[row * n:(row + 1) * n], D) for row in range(n)]
+        return first, direct
 
     def worst_errors(self, centre, E):
         """e = 0 and, per output, the vertices of E that make ``−∇ₓν·e`` largest and smallest
@@ -451,9 +496,13 @@ def w_sound(ctx):
     ``ζ`` on the segment from ``x`` to ``x + e`` (so in hull(piece, piece ⊕ E)); the linear part
     joins the drift in one expression (second-order Taylor form in (x, u, e)), the remainder is
     enclosed on that hull.  A point (the certificate's own witness of a failed claim, or a
-    piece's centre with a vertex of E) whose enclosure lies outside W refutes."""
-    if ctx.sets.get("D") is not None:
-        return NOT, "a plant with an exogenous disturbance D is not re-checked yet"
+    piece's centre with a vertex of E) whose enclosure lies outside W refutes.
+
+    With a disturbance ``d(t) ∈ D`` (a box) the expansion in s stops at first order,
+    ``ν(x(s)) − ν(x) ∈ s ∇ₓν(tube)·(F(tube, u) + D)`` (its ``c₁`` term), and the direct term
+    ``Σ_{p≤k} τ^{p+1}/(p+1)! (M(tube) D)_{j+p}`` is added (``z' = A_c z + B_c ν + M(x) d``)."""
+    if ctx.plant.sets.get("D") is not None and ctx.given("D", False) is None:
+        return NOT, "the plant's disturbance D is not a box (not re-checked yet)"
     W = ctx.box("W") or ctx.box("W_sound")
     _, omega, why = preimage(ctx)
     E, U = ctx.given("E", False), ctx.given("U", False)
@@ -514,7 +563,9 @@ def w_sound(ctx):
                                                  f"(proven){'' if in_region else ', at a point outside the certificate Ω'}")
     if status != "proven":
         return NOT, f"W ⊇ the sampled-data mismatch over Ω' × E × U not decided within {W_BUDGET} pieces"
+    in_s = ("first order in s under the disturbance D, its direct term ∫ e^{A(τ−s)} M d ds included"
+            if mismatch.D is not None else "Taylor in s to order 2")
     return CONFIRMED, (f"W contains the one-period mismatch over Ω' × E × U ({pieces_text(pieces)} of Ω' × U; "
-                       "Taylor in s to order 2; the e-difference by Taylor in e with its Lagrange remainder; a "
+                       f"{in_s}; the e-difference by Taylor in e with its Lagrange remainder; a "
                        "second-order Taylor form in (x, u, e) where the mean-value form does not decide; the applied "
                        "input's rounding included)")

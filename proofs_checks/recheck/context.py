@@ -8,7 +8,7 @@ import sympy
 from .balls import as_expr, constant_bounds, exact, interval
 from .linear import box_support, vec
 
-__all__ = ["CONFIRMED", "REFUTED", "NOT", "BUDGET", "SUBSTEPS", "REACH_SUBSTEPS", "REACH_BUDGET", "IMAGE_SUBSTEPS",
+__all__ = ["CONFIRMED", "REFUTED", "NOT", "BUDGET", "flow_of", "SUBSTEPS", "REACH_SUBSTEPS", "REACH_BUDGET", "IMAGE_SUBSTEPS",
            "IMAGE_CELLS", "WIDEN", "W_BUDGET", "Context", "box_hull", "box_add", "box_inside", "intersect", "balls_of", "within",
            "axes_of", "linear_range", "fmt", "pieces_text"]
 
@@ -54,6 +54,16 @@ class Context:
         lo = [constant_bounds(v)[1 if inner else 0] for v in spec.lower]
         hi = [constant_bounds(v)[0 if inner else 1] for v in spec.upper]
         return lo, hi
+
+
+def flow_of(ctx):
+    """The :class:`~.flow.Flow` of the plant with its disturbance box D (rounded outward), or
+    None for a D that is not a box (not re-checked yet)."""
+    from .flow import Flow
+    if ctx.plant.sets.get("D") is None:
+        return Flow(ctx.plant)
+    D = ctx.given("D", False)
+    return None if D is None else Flow(ctx.plant, D=D)
 
 
 def box_hull(*boxes):

@@ -1,4 +1,4 @@
-"""A first-order validated enclosure of the flow of ``x' = f(x) + G(x) u`` with Arb balls.
+"""A first-order validated enclosure of the flow of ``x' = f(x) + G(x) u (+ d(t))`` with Arb balls.
 
 Over a step of length ``h`` from the box ``B0``, with ``u`` anywhere in the box ``U`` (held or
 not): if ``B0 + [0, h] · F(B, U) ⊆ B`` for a box ``B``, every solution starting in ``B0`` stays
@@ -11,6 +11,11 @@ computed with SymPy).  The input, constant over a period, is carried as extra
 states with ``u' = 0``, so that the centred form keeps its correlation with the state.  Cruder than the tool's validated Taylor steps, and
 independent of them; a period is covered by ``substeps`` such steps, and a step whose a-priori
 box cannot be found is undecided.
+
+With an exogenous disturbance ``d(t) ∈ D`` (a box; any measurable signal) the field's enclosure
+gains ``D`` in every Picard image, ``B0 + [0, h] · (F(B, U) + D) ⊆ B`` (the integral of a signal
+with values in a box, over an interval of length h, lies in h times the box), and the box at ``h``
+is the first-order one alone: Taylor's formula in t would need derivatives of ``d``.
 """
 
 from fractions import Fraction
@@ -33,8 +38,10 @@ def _hull(a, b):
 class Flow:
     """The vector field of ``y = (x, u)``, ``x' = f(x) + G(x) u``, ``u' = 0``, compiled for balls."""
 
-    def __init__(self, plant, order=ORDER):
+    def __init__(self, plant, order=ORDER, D=None):
         xs, us = list(plant.states), list(plant.inputs)
+        # the disturbance box, added to the state rows of every field enclosure (None: none)
+        self.D = None if D is None else (list(D[0]) + [Fraction(0)] * len(us), list(D[1]) + [Fraction(0)] * len(us))
         field = sympy.Matrix(list(plant.f + plant.G * sympy.Matrix(us)) + [sympy.Integer(0)] * len(us))
         ys = xs + us
         self.n, self.N, self.ys, self.order = len(xs), len(ys), ys, order
@@ -60,6 +67,22 @@ class Flow:
     @staticmethod
     def _balls(box):
         return [interval(a, b) for a, b in zip(*box)]
+
+    def _inflate(self, B, Y0):
+        """The next trial a-priori box: the states' ranges grown, the held inputs' kept as in
+        ``Y0`` (they do not move: ``u' = 0``; grown, they would widen every first-order box)."""
+        n = self.n
+        grow = [(b - a) * INFLATION + Fraction(1, 2 ** 40) * (1 + abs(a) + abs(b)) for a, b in zip(*B)]
+        return ([a - w for a, w in zip(B[0][:n], grow)] + list(Y0[0][n:]),
+                [b + w for b, w in zip(B[1][:n], grow)] + list(Y0[1][n:]))
+
+    def _field(self, B):
+        """Exact bounds ``[(lo, hi), …]`` of the field over the box ``B`` of ``y``, the disturbance
+        box included."""
+        g = [endpoints(v) for v in evaluate(self.fns, self._balls(B))]
+        if self.D is None:
+            return g
+        return [(a + dl, b + dh) for (a, b), dl, dh in zip(g, self.D[0], self.D[1])]
 
     def _end(self, Y0, h, B):
         """The box at ``h`` by Taylor's formula of order ``p`` (Lagrange remainder over the a-priori
@@ -91,13 +114,12 @@ class Flow:
         h = Fraction(tau)
 
         def image(B):
-            g = [endpoints(v) for v in evaluate(self.fns, self._balls(B))]
+            g = self._field(B)
             return ([a + min(Fraction(0), h * f[0]) for a, f in zip(Y0[0], g)],
                     [b + max(Fraction(0), h * f[1]) for b, f in zip(Y0[1], g)])
         B = image(Y0)
         for _ in range(TRIES):
-            grow = [(b - a) * INFLATION + Fraction(1, 2 ** 40) * (1 + abs(a) + abs(b)) for a, b in zip(*B)]
-            B = ([a - w for a, w in zip(B[0], grow)], [b + w for b, w in zip(B[1], grow)])
+            B = self._inflate(B, Y0)
             new = image(B)
             if all(B[0][i] <= new[0][i] and new[1][i] <= B[1][i] for i in range(self.N)):
                 return new[0][:self.n], new[1][:self.n]
@@ -107,16 +129,17 @@ class Flow:
     def step(self, Y0, h):
         """``(enclosure on [0, h], box at h)`` as exact rational boxes of ``y``; raises Undecided."""
         def image(B):
-            g = [endpoints(v) for v in evaluate(self.fns, self._balls(B))]
+            g = self._field(B)
             return ([a + min(Fraction(0), h * f[0]) for a, f in zip(Y0[0], g)],
                     [b + max(Fraction(0), h * f[1]) for b, f in zip(Y0[1], g)]), g
         B, _ = image(Y0)
         for _ in range(TRIES):
-            grow = [(b - a) * INFLATION + Fraction(1, 2 ** 40) * (1 + abs(a) + abs(b)) for a, b in zip(*B)]
-            B = ([a - w for a, w in zip(B[0], grow)], [b + w for b, w in zip(B[1], grow)])
+            B = self._inflate(B, Y0)
             new, g = image(B)
             if all(B[0][i] <= new[0][i] and new[1][i] <= B[1][i] for i in range(self.N)):
                 first = ([a + h * f[0] for a, f in zip(Y0[0], g)], [b + h * f[1] for b, f in zip(Y0[1], g)])
+                if self.D is not None:
+                    return new, first
                 second = self._end(Y0, h, new)
                 return new, ([max(a, b) for a, b in zip(first[0], second[0])],
                              [min(a, b) for a, b in zip(first[1], second[1])])
