@@ -27,18 +27,23 @@ def inside_u(ctx, box, V, budget):
     xs = ctx.der.states
     if m == 1:
         if "u_siso" not in ctx.cache:
-            ctx.cache["u_siso"] = Enclosure([ctx.der.R[0, 0], ctx.der.b[0]], xs)
+            # v at the input bounds, b + R u_lo and b + R u_hi, each one expression: enclosed
+            # apart, b's and R's variations over a piece add where they cancel in the sum (the
+            # cubic-output test plant: a margin of 4e-4 against 2.7 times the piece's width)
+            R, b = ctx.der.R[0, 0], ctx.der.b[0]
+            ends = [b + R * sympy.Rational(q.numerator, q.denominator) for q in (U[0][0], U[1][0])]
+            ctx.cache["u_siso"] = Enclosure([R] + ends, xs)
         enc = ctx.cache["u_siso"]
-        ulo, uhi, vlo, vhi = exact(U[0][0]), exact(U[1][0]), exact(V[0][0]), exact(V[1][0])
+        vlo, vhi = exact(V[0][0]), exact(V[1][0])
 
         def verdict(lo, hi):
-            r, b = enc(lo, hi)
+            r, at_lo, at_hi = enc(lo, hi)
             if r > 0:
-                ok = (b + r * ulo <= vlo) and (vhi <= b + r * uhi)
-                bad = (b + r * ulo > vlo) or (vhi > b + r * uhi)
+                ok = (at_lo <= vlo) and (vhi <= at_hi)
+                bad = (at_lo > vlo) or (vhi > at_hi)
             elif r < 0:
-                ok = (b + r * uhi <= vlo) and (vhi <= b + r * ulo)
-                bad = (b + r * uhi > vlo) or (vhi > b + r * ulo)
+                ok = (at_hi <= vlo) and (vhi <= at_lo)
+                bad = (at_hi > vlo) or (vhi > at_lo)
             else:
                 return None
             return True if ok else (False if bad else None)

@@ -128,6 +128,13 @@ def regular_on(matrix, states, box, split):
     return "undecided", cells ** len(axes), None
 
 
+def injectivity_box(ctx):
+    """``box_hull(X ⊕ E, tube)``: the box on which ``fl_derivation`` proves T injective (the
+    hull of M over it regular)."""
+    E = box_hull(ctx.box("E"), ctx.given("E", False))
+    return box_hull(box_add(ctx.given("X", False), E), ctx.box("intersample_tube"))
+
+
 def fl_derivation(ctx):
     der, cert = ctx.der, ctx.cert
     if sum(der.degrees) != ctx.n:
@@ -147,11 +154,10 @@ def fl_derivation(ctx):
     E = box_hull(ctx.box("E"), ctx.given("E", False))
     tube = ctx.box("intersample_tube")
     st, omega, why = preimage(ctx)
-    X = ctx.given("X", False)
     if omega is None:
         return NOT, f"no box Ω' ⊇ T^-1(Z): {why}"
     r_box = box_hull(box_add(omega, E), tube)
-    t_box = box_hull(box_add(X, E), tube)
+    t_box = injectivity_box(ctx)
     r_status, r_pieces, _ = regular_on(der.R, der.states, r_box, True)
     if r_status != "proven":
         return NOT, f"R(x) not proven nonsingular on box_hull(Ω ⊕ E, tube) within {BUDGET} pieces"
@@ -190,6 +196,136 @@ def t_inverse(ctx):
     return inv, zs
 
 
+class Krawczyk:
+    """Preimages of z-boxes under T without a closed-form inverse: for a piece Z_p, a float
+    Newton point x̃ for its centre and ``Y ≈ M(x̃)⁻¹`` (searches, never trusted), then in Arb balls
+    ``K = x̃ − Y (T(x̃) − Z_p) + (I − Y M(X)) (X − x̃)`` on a trial box X about x̃; ``K ⊆ int X``
+    proves that every z ∈ Z_p has exactly one preimage in X, and it lies in K (R. Krawczyk,
+    Computing 4, 1969; A. Neumaier, *Interval Methods for Systems of Equations*, CUP 1990,
+    §5.2).  With X inside the box where T is injective, that is *the* preimage there."""
+
+    TRIES = 6
+
+    def __init__(self, ctx, search):
+        import numpy as np
+        self.np, self.search, self.n = np, search, ctx.n
+        xs = ctx.der.states
+        self.T = compile_expr_list(list(ctx.der.T), xs)
+        self.M = compile_expr_list(list(ctx.der.M), xs)
+        self.T_f = sympy.lambdify([xs], list(ctx.der.T), "math")
+        self.M_f = sympy.lambdify([xs], ctx.der.M.tolist(), "math")
+        self.start = [0.0] * ctx.n
+
+    def _image(self, box, c):
+        """Exact bounds of T over ``box`` by the mean-value form about the point ``c`` (M over
+        the hull of the box and c, which holds every segment from c), the products with the
+        deviations formed on exact endpoints."""
+        n = self.n
+        Tc = [endpoints(v) for v in evaluate(self.T, [exact(v) for v in c])]
+        Mb = evaluate(self.M, balls_of([min(a, v) for a, v in zip(box[0], c)], [max(b, v) for b, v in zip(box[1], c)]))
+        if not all(v.is_finite() for v in Mb):
+            raise Undecided("M is not finite on the slab")
+        Mb = [endpoints(v) for v in Mb]
+        out = []
+        for k in range(n):
+            lo, hi = Tc[k]
+            for j in range(n):
+                a, b = _imul(Mb[k * n + j], (box[0][j] - c[j], box[1][j] - c[j]))
+                lo, hi = lo + a, hi + b
+            out.append((lo, hi))
+        return out
+
+    def inside(self, K, lo, hi, target):
+        """Every preimage in K of the z-piece ``lo..hi`` lies in ``target``: K inside it, or each
+        slab of K beyond a face of ``target`` proven to map outside the piece (T on the slab, as
+        natural ∩ mean-value balls, misses the piece in some coordinate)."""
+        for i in range(self.n):
+            for slab_lo, slab_hi in ((K[0][i], min(K[1][i], target[0][i])), (max(K[0][i], target[1][i]), K[1][i])):
+                if slab_lo >= slab_hi and not (slab_lo == slab_hi and (slab_lo < target[0][i] or slab_lo > target[1][i])):
+                    continue                       # no part of K beyond this face
+                box = (list(K[0]), list(K[1]))
+                box[0][i], box[1][i] = slab_lo, slab_hi
+                # about the point of the slab on Ω''s face: the margin there can be 1e-14 while
+                # a ball of the slab's width carries a 30-bit radius (1e-9 of the width)
+                face = target[0][i] if slab_hi <= target[0][i] else target[1][i]
+                try:
+                    img = self._image(box, [face if k == i else (a + b) / 2 for k, (a, b) in enumerate(zip(*box))])
+                except Undecided:
+                    return False
+                if not any(b < zl or a > zh for (a, b), zl, zh in zip(img, lo, hi)):
+                    return False
+        return True
+
+    def _newton(self, z):
+        np = self.np
+        x = np.array(self.start, dtype=float)
+        for _ in range(40):
+            try:
+                step = np.linalg.solve(np.array(self.M_f(list(x)), dtype=float), np.array(self.T_f(list(x)), dtype=float) - z)
+            except (np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError):
+                return None
+            x = x - step
+            if not np.all(np.isfinite(x)):
+                return None
+            if np.max(np.abs(step)) <= 1e-15 * (1 + np.max(np.abs(x))):
+                break
+        return x
+
+    def piece(self, lo, hi):
+        """The box K (exact rationals) enclosing the unique preimage in ``search`` of every z in
+        ``lo..hi``, or None (not proven on this piece)."""
+        np, n = self.np, self.n
+        zc = np.array([float((Fraction(a) + Fraction(b)) / 2) for a, b in zip(lo, hi)])
+        x = self._newton(zc)
+        if x is None:
+            return None
+        try:
+            Yf = np.linalg.inv(np.array(self.M_f(list(x)), dtype=float))
+        except (np.linalg.LinAlgError, ValueError, ZeroDivisionError, OverflowError):
+            return None
+        if not np.all(np.isfinite(Yf)):
+            return None
+        self.start = list(x)
+        xt = [Fraction(float(v)) for v in x]
+        Y = [[Fraction(float(v)) for v in row] for row in Yf]
+        try:
+            Tx = evaluate(self.T, [exact(v) for v in xt])
+        except Undecided:
+            return None
+        Zb = [interval(a, b) for a, b in zip(lo, hi)]
+        resid = [Tx[j] - Zb[j] for j in range(n)]
+        base = [exact(xt[i]) - sum((exact(Y[i][j]) * resid[j] for j in range(n)), exact(0)) for i in range(n)]
+        spread = [max(abs(v) for v in endpoints(b - exact(xt[i]))) for i, b in enumerate(base)]
+        r = [2 * s + Fraction(1, 2 ** 60) * (1 + abs(v)) for s, v in zip(spread, xt)]
+        for _ in range(self.TRIES):
+            X = ([a - b for a, b in zip(xt, r)], [a + b for a, b in zip(xt, r)])
+            if not box_inside(X, self.search):
+                return None
+            try:
+                MX = evaluate(self.M, balls_of(*X))
+            except Undecided:
+                return None
+            dev = [interval(-v, v) for v in r]
+            K = []
+            for i in range(n):
+                val = base[i]
+                for j in range(n):
+                    c = (exact(1) if i == j else exact(0)) - sum((exact(Y[i][l]) * MX[l * n + j] for l in range(n)), exact(0))
+                    val = val + c * dev[j]
+                if not val.is_finite():
+                    return None
+                K.append(endpoints(val))
+            if all(X[0][i] < K[i][0] and K[i][1] < X[1][i] for i in range(n)):
+                return [k[0] for k in K], [k[1] for k in K]
+            r = [2 * max(abs(K[i][0] - xt[i]), abs(K[i][1] - xt[i])) for i in range(n)]
+        return None
+
+
+def compile_expr_list(exprs, symbols):
+    fns = [compile_expr(e, symbols) for e in exprs]
+    return fns
+
+
 def preimage(ctx):
     """``(status, Ω', detail)``: a box Ω' ⊇ T⁻¹(Z) inside X, from the closed-form T⁻¹ evaluated
     on pieces of Z (cached).  The checks stated on Ω use Ω', never the certificate's Ω."""
@@ -204,10 +340,12 @@ def preimage(ctx):
     except Exception as exc:  # noqa: BLE001
         got, why = None, f"the certificate's T^-1 could not be parsed: {exc}"
     else:
-        why = "no closed-form T^-1 with T(T^-1(z)) ≡ z (the Krawczyk preimage is not re-checked yet)"
-    if got is None:
+        why = None
+    if got is None and why is not None:
         ctx.cache["preimage"] = (NOT, None, why)
         return ctx.cache["preimage"]
+    if got is None:
+        return _krawczyk_preimage(ctx, Z, X)
     inv, zs = got
     fns = [Enclosure([e], zs) for e in inv]
 
@@ -269,6 +407,44 @@ def preimage(ctx):
         ctx.cache["preimage"] = ((REFUTED if out else NOT), (hull[0], hull[1]), (
             f"{'T^-1 maps a vertex or the centre of Z outside X (proven)' if out else f'T^-1(Z) ⊆ X not decided within {BUDGET} pieces'}; "
             f"T^-1(Z) ⊆ Ω' (Ω' upper [{', '.join(fmt(v) for v in hull[1])}]), used for the claims stated on Ω"))
+    return ctx.cache["preimage"]
+
+
+def _krawczyk_preimage(ctx, Z, X):
+    """Ω' for a T without a closed-form inverse: the hull of Krawczyk enclosures on pieces of Z,
+    each inside the injectivity box (so the preimages found are the only ones there)."""
+    try:
+        search = injectivity_box(ctx)
+    except (TypeError, IndexError):
+        ctx.cache["preimage"] = (NOT, None, "no injectivity box (the certificate gives no intersample tube or E)")
+        return ctx.cache["preimage"]
+    kw = Krawczyk(ctx, search)
+    stated = ctx.box("Omega", ctx.cert.get("regions") or {})
+    for target, name in ((stated, "= the certificate's Ω"), (X, "the hull of the preimage boxes")):
+        if target is None:
+            continue
+        hull = [None, None]
+
+        def holds(lo, hi, target=target, hull=hull):
+            K = kw.piece(lo, hi)
+            if K is None or not kw.inside(K, lo, hi, target):
+                return None
+            K = ([max(a, b) for a, b in zip(K[0], target[0])], [min(a, b) for a, b in zip(K[1], target[1])])
+            hull[0] = K[0] if hull[0] is None else [min(a, b) for a, b in zip(hull[0], K[0])]
+            hull[1] = K[1] if hull[1] is None else [max(a, b) for a, b in zip(hull[1], K[1])]
+            return True
+
+        status, pieces, _ = bisect_until(Z[0], Z[1], holds, BUDGET)
+        if status == "proven":
+            omega = stated if target is stated else (hull[0], hull[1])
+            if box_inside(omega, X):
+                ctx.cache["preimage"] = (CONFIRMED, omega, (
+                    f"T^-1(Z) ⊆ Ω' ⊆ X, Ω' {name} (no closed-form T^-1: Krawczyk's test on {pieces_text(pieces)} "
+                    "of Z, each preimage box inside box_hull(X ⊕ E, tube), where T is injective (fl_derivation); "
+                    "the parts of a box beyond Ω' proven to map outside its piece of Z)"))
+                return ctx.cache["preimage"]
+    ctx.cache["preimage"] = (NOT, None, f"no closed-form T^-1, and Krawczyk's test did not enclose T^-1(Z) inside X "
+                                        f"within {BUDGET} pieces of Z")
     return ctx.cache["preimage"]
 
 
