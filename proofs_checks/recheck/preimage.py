@@ -210,8 +210,8 @@ class Krawczyk:
         import numpy as np
         self.np, self.search, self.n = np, search, ctx.n
         xs = ctx.der.states
-        self.T = compile_expr_list(list(ctx.der.T), xs)
-        self.M = compile_expr_list(list(ctx.der.M), xs)
+        self.T = [compile_expr(e, xs) for e in ctx.der.T]
+        self.M = [compile_expr(e, xs) for e in ctx.der.M]
         self.T_f = sympy.lambdify([xs], list(ctx.der.T), "math")
         self.M_f = sympy.lambdify([xs], ctx.der.M.tolist(), "math")
         self.start = [0.0] * ctx.n
@@ -319,11 +319,6 @@ class Krawczyk:
                 return [k[0] for k in K], [k[1] for k in K]
             r = [2 * max(abs(K[i][0] - xt[i]), abs(K[i][1] - xt[i])) for i in range(n)]
         return None
-
-
-def compile_expr_list(exprs, symbols):
-    fns = [compile_expr(e, symbols) for e in exprs]
-    return fns
 
 
 def preimage(ctx):
