@@ -360,7 +360,8 @@ def _remainder(hessian, e_products):
 def _stated_witness(ctx, claim_id, omega, E, U):
     """The certificate's own witness ``{x, e, u}`` of a failed claim, as exact rationals
     ``(x + u, e)`` clipped into Ω' × U and E (a witness is written in floats: a vertex of E may
-    round outside it; the clipped point is a point of the sets, so what is proven there holds);
+    round outside it; clipped into the sets rounded inward, it is a point of them, so what is
+    proven there holds);
     None when the certificate has none (it is only ever evaluated)."""
     for c in ctx.cert.get("claims") or []:
         w = c.get("witness") if c.get("id") == claim_id else None
@@ -440,7 +441,8 @@ class Mismatch:
             else:
                 beta, c_beta = first[i], 2                                   # c₁ ∇ₓν(tube)·(F + D)
             rem = endpoints(_remainder(hessian(zeta), e_products))
-            gb = [endpoints(v) for v in evaluate(gains, balls_of(x_lo, x_hi))]
+            # the applied input's rounding enters as R(x̂) δ, x̂ = x + e in the piece ⊕ E
+            gb = [endpoints(v) for v in evaluate(gains, zeta[:n])]
             rnd = sum((max(abs(g[0]), abs(g[1])) for g in gb), Fraction(0)) * self.u_round
             for j in range(r):
                 k = r - 1 - j
@@ -514,6 +516,7 @@ def w_sound(ctx):
     if W is None or omega is None or E is None or U is None:
         return NOT, f"no W box, Ω', E or U: {why}"
     n, us = ctx.n, list(ctx.plant.inputs)
+    E_in, U_in = ctx.given("E", True), ctx.given("U", True)
     mismatch = Mismatch(ctx)
 
     def inside(lo, hi):
@@ -546,13 +549,14 @@ def w_sound(ctx):
         verdict = inside(lo, hi)
         if verdict is None:
             centre = [(Fraction(a) + Fraction(b)) / 2 for a, b in zip(lo, hi)]
-            for e in mismatch.worst_errors(centre, E):
+            for e in mismatch.worst_errors(centre, E_in):
                 if outside(centre, e):
                     witness.update(point=centre, e=e)
                     return False
         return verdict
 
-    stated = _stated_witness(ctx, "w_sound", omega, E, U)
+    # points that refute must be points of the sets themselves: E and U rounded inward
+    stated = _stated_witness(ctx, "w_sound", omega, E_in, U_in)
     if stated is not None and outside(*stated):
         witness.update(point=stated[0], e=stated[1])
         status, pieces = "refuted", 0
