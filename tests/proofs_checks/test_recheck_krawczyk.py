@@ -15,31 +15,7 @@ from proofs_checks.recheck.claims import Context
 from proofs_checks.recheck.derive import derive
 from proofs_checks.recheck.preimage import Krawczyk, injectivity_box
 
-CUBIC = '''
-name = "cubic-output"
-description = "an oscillator with a cubic output map: its T has no closed-form inverse (tests)"
-states = ["x1", "x2"]
-inputs = ["u"]
-
-[dynamics]
-f = ["x2", "-x1"]
-G = [["0"], ["1"]]
-output = ["x1 + x1**3/3"]
-
-[sets]
-X = { lower = [-1, -1], upper = [1, 1] }
-U = { lower = [-2], upper = [2] }
-E = { lower = [-0.002, -0.002], upper = [0.002, 0.002] }
-W = "auto"
-
-[controller]
-tau = 0.1
-N = 8
-Q = "identity"
-R = "identity"
-scheme = "tube"
-'''
-
+from ..testing.plants import CUBIC
 
 @pytest.fixture(scope="module")
 def cubic(tmp_path_factory):

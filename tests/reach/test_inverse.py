@@ -8,6 +8,8 @@ import verifiedrmpc as vr
 from verifiedrmpc.plant import plant_from_text
 from verifiedrmpc.reach import compile_plant, inverse_box
 
+from ..testing.plants import CUBIC
+
 
 @pytest.mark.parametrize("name", ["manipulator", "example2d", "coupled-oscillators"])
 def test_contains_closed_form_inverse(get_model, name):
@@ -28,27 +30,8 @@ def test_contains_closed_form_inverse(get_model, name):
     assert np.all(hi - lo <= (exact_hi - exact_lo).ravel() * (1 + 1e-4) + 1e-9)
 
 
-NO_CLOSED_FORM = '''
-name = "cubic output"
-states = ["x1", "x2"]
-inputs = ["u"]
-[dynamics]
-f = ["x2", "-x1"]
-G = [["0"], ["1"]]
-output = ["x1 + x1**3/3"]
-[sets]
-X = { lower = [-1, -1], upper = [1, 1] }
-U = { lower = [-1], upper = [1] }
-E = { lower = [0, 0], upper = [0, 0] }
-W = "auto"
-[controller]
-tau = 0.1
-N = 2
-'''
-
-
 def test_works_without_a_closed_form():
-    plant = plant_from_text(NO_CLOSED_FORM)
+    plant = plant_from_text(CUBIC)
     lin = vr.linearize(plant)
     assert lin.T_inv is None
     model = compile_plant(plant, lin)
@@ -71,7 +54,7 @@ def test_works_without_a_closed_form():
 
 
 def test_preimage_outside_the_search_box_is_inconclusive():
-    plant = plant_from_text(NO_CLOSED_FORM)
+    plant = plant_from_text(CUBIC)
     model = compile_plant(plant)
     out = inverse_box(model, ([1.0, -0.1], [1.2, 0.1]), ([-0.5, -1], [0.5, 1]))
     assert out.box is None and not out.converged

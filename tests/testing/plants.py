@@ -1,4 +1,4 @@
-"""Small custom plant files for the tests of the plugin (each builds its design in seconds)."""
+"""Small custom plant files for the tests (each builds its design in seconds)."""
 
 SCALAR = '''
 name = "scalar"
@@ -73,4 +73,30 @@ tau = 0.1
 N = 5
 Q = "identity"
 R = "identity"
+'''
+
+#: T = (x1 + x1³/3, x2 (1 + x1²)) has no closed-form inverse (the Krawczyk preimages)
+CUBIC = '''
+name = "cubic-output"
+description = "an oscillator with a cubic output map: its T has no closed-form inverse (tests)"
+states = ["x1", "x2"]
+inputs = ["u"]
+
+[dynamics]
+f = ["x2", "-x1"]
+G = [["0"], ["1"]]
+output = ["x1 + x1**3/3"]
+
+[sets]
+X = { lower = [-1, -1], upper = [1, 1] }
+U = { lower = [-2], upper = [2] }
+E = { lower = [-0.002, -0.002], upper = [0.002, 0.002] }
+W = "auto"
+
+[controller]
+tau = 0.1
+N = 8
+Q = "identity"
+R = "identity"
+scheme = "tube"
 '''
