@@ -135,6 +135,19 @@ def injectivity_box(ctx):
     return box_hull(box_add(ctx.given("X", False), E), ctx.box("intersample_tube"))
 
 
+def injective(ctx):
+    """``(status, pieces)`` of the proof that T is injective on :func:`injectivity_box` (every
+    matrix of the hull of M over it nonsingular; cached): Ω' encloses every state of that box
+    that T maps into Z only with it, so :func:`preimage` gives no Ω' without it."""
+    if "injective" not in ctx.cache:
+        try:
+            status, pieces, _ = regular_on(ctx.der.M, ctx.der.states, injectivity_box(ctx), False)
+        except (TypeError, IndexError):
+            status, pieces = "undecided", 0
+        ctx.cache["injective"] = (status, pieces)
+    return ctx.cache["injective"]
+
+
 def fl_derivation(ctx):
     der, cert = ctx.der, ctx.cert
     if sum(der.degrees) != ctx.n:
@@ -157,11 +170,10 @@ def fl_derivation(ctx):
     if omega is None:
         return NOT, f"no box Ω' ⊇ T^-1(Z): {why}"
     r_box = box_hull(box_add(omega, E), tube)
-    t_box = injectivity_box(ctx)
     r_status, r_pieces, _ = regular_on(der.R, der.states, r_box, True)
     if r_status != "proven":
         return NOT, f"R(x) not proven nonsingular on box_hull(Ω ⊕ E, tube) within {BUDGET} pieces"
-    t_status, t_pieces, _ = regular_on(der.M, der.states, t_box, False)
+    t_status, t_pieces = injective(ctx)
     if t_status != "proven":
         return NOT, "the interval hull of M over box_hull(X ⊕ E, tube) is not proven regular (T injective undecided)"
     return CONFIRMED, (f"re-derived T equals the certificate's; L_g L_f^k h ≡ 0 below the relative degrees "
@@ -330,6 +342,10 @@ def preimage(ctx):
     if Z is None or X is None:
         ctx.cache["preimage"] = (NOT, None, "the certificate gives no Z, or X is not a box in the plant file")
         return ctx.cache["preimage"]
+    if injective(ctx)[0] != "proven":
+        ctx.cache["preimage"] = (NOT, None, "T is not proven injective on box_hull(X ⊕ E, tube): a preimage "
+                                            "found there need not be the only state that T maps into Z")
+        return ctx.cache["preimage"]
     try:
         got = t_inverse(ctx)
     except Exception as exc:  # noqa: BLE001
@@ -382,7 +398,7 @@ def preimage(ctx):
             inside = box_inside(stated, X)
             ctx.cache["preimage"] = (CONFIRMED, stated, (
                 f"T(T^-1(z)) ≡ z symbolically and T^-1(Z) ⊆ Ω ⊆ X for the certificate's Ω ({pieces_text(pieces)}); "
-                "with T injective (fl_derivation) no other point of that box maps into Z")) if inside else \
+                "T injective on box_hull(X ⊕ E, tube) (proven here, as in fl_derivation): no other state there maps into Z")) if inside else \
                 (REFUTED, stated, (f"T^-1 maps a vertex or the centre of Z outside X (proven); T^-1(Z) ⊆ Ω for the "
                                    f"certificate's Ω ({pieces_text(pieces)}), used for the claims stated on Ω"))
             if inside or _outside_x(ctx, enclose, X):
@@ -391,7 +407,7 @@ def preimage(ctx):
     if status == "proven":
         ctx.cache["preimage"] = (CONFIRMED, (hull[0], hull[1]), (
             f"T(T^-1(z)) ≡ z symbolically and T^-1(Z) ⊆ Ω' ⊆ X ({pieces_text(pieces)}, Ω' upper "
-            f"[{', '.join(fmt(v) for v in hull[1])}]); with T injective (fl_derivation) no other point of "
+            f"[{', '.join(fmt(v) for v in hull[1])}]); T proven injective on box_hull(X ⊕ E, tube): no other point of "
             "that box maps into Z"))
         return ctx.cache["preimage"]
     ctx.cache["preimage"] = (NOT, None, f"T^-1(Z) ⊆ X not decided within {BUDGET} pieces")
@@ -435,7 +451,7 @@ def _krawczyk_preimage(ctx, Z, X):
             if box_inside(omega, X):
                 ctx.cache["preimage"] = (CONFIRMED, omega, (
                     f"T^-1(Z) ⊆ Ω' ⊆ X, Ω' {name} (no closed-form T^-1: Krawczyk's test on {pieces_text(pieces)} "
-                    "of Z, each preimage box inside box_hull(X ⊕ E, tube), where T is injective (fl_derivation); "
+                    "of Z, each preimage box inside box_hull(X ⊕ E, tube), where T is proven injective; "
                     "the parts of a box beyond Ω' proven to map outside its piece of Z)"))
                 return ctx.cache["preimage"]
     ctx.cache["preimage"] = (NOT, None, f"no closed-form T^-1, and Krawczyk's test did not enclose T^-1(Z) inside X "

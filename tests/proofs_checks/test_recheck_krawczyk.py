@@ -84,3 +84,22 @@ def test_a_z_whose_preimage_leaves_x_is_never_confirmed(cubic):
     results = recheck(tampered, path, only=["z_sound"])
     assert {r["id"]: r["status"] for r in results}["z_sound"] != "confirmed", results
     assert not passed(results, tampered)
+
+
+def test_no_preimage_box_where_t_is_not_proven_injective(cubic):
+    """A fold (output x1 − x1³/6: T' vanishes at x1 = √2) and an intersample tube widened to
+    |x1| ≤ 3: a state beyond the fold (x1 ≈ 2.29) maps into Z too, so the preimages Krawczyk
+    finds near 0 are not the only ones — no Ω', and z_sound is not confirmed (found by review:
+    z_sound had relied on fl_derivation for the injectivity)."""
+    from verifiedrmpc.plant import plant_from_text
+    from proofs_checks.recheck.preimage import preimage, z_sound
+    cert, _, _ = cubic
+    fold = plant_from_text(CUBIC.replace('output = ["x1 + x1**3/3"]', 'output = ["x1 - x1**3/6"]'), source="fold (test)")
+    assert preimage(Context(cert, fold, derive(fold, [2])))[1] is not None      # injective on X ⊕ E, tube
+    wide = copy.deepcopy(cert)
+    tube = wide["sets"]["intersample_tube"]
+    tube["lower"][0], tube["upper"][0] = -3.0, 3.0
+    ctx = Context(wide, fold, derive(fold, [2]))
+    status, omega, detail = preimage(ctx)
+    assert omega is None and "injective" in detail
+    assert z_sound(ctx)[0] != "confirmed"
