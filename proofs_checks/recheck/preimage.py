@@ -34,6 +34,7 @@ def given_sets(ctx):
             if not bool(clo <= lo and chi >= hi):
                 out.append(f"{name} coordinate {i + 1}: the certificate's [{fmt(got[0][i])}, {fmt(got[1][i])}] does "
                            f"not contain the plant file's [{lo}, {hi}]")
+    out += _box_forms(ctx.sets)
     if ctx.given("X", True) is None:
         out.append("X is not a box in the plant file (not re-checked yet)")
     stated = {"tau_exact": str(ctx.ctrl.get("tau_exact")), "scheme": ctx.ctrl.get("scheme"),
@@ -54,6 +55,31 @@ def given_sets(ctx):
         if not out else (REFUTED, "; ".join(out))
 
 
+
+
+BOX_SETS = ("X", "U", "E", "D", "W", "W_sound", "Z", "X0", "V_inner_global", "intersample_tube")
+
+
+def _box_forms(sets):
+    """The certificate states each box twice, as bounds and as rows ``A x <= b``; the checks here
+    read the bounds, so the rows must say the same: exactly the rows ``±e_i``, ``b`` the bound."""
+    out = []
+    for name in BOX_SETS:
+        s = sets.get(name)
+        if not isinstance(s, dict) or "lower" not in s or "A" not in s:
+            continue
+        lo, hi = [F(v) for v in s["lower"]], [F(v) for v in s["upper"]]
+        want = {(i, 1): hi[i] for i in range(len(hi))} | {(i, -1): -lo[i] for i in range(len(lo))}
+        got = {}
+        for row, b in zip(s["A"], s["b"]):
+            nz = [(i, F(a)) for i, a in enumerate(row) if F(a) != 0]
+            if len(nz) != 1 or abs(nz[0][1]) != 1 or (nz[0][0], int(nz[0][1])) in got:
+                got = None
+                break
+            got[(nz[0][0], int(nz[0][1]))] = F(b)
+        if got != want:
+            out.append(f"{name}: its rows A x <= b are not the box of its lower and upper bounds")
+    return out
 
 
 def _imul(a, b):

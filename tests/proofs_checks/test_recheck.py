@@ -275,3 +275,15 @@ def test_a_refutation_of_a_claim_the_certificate_fails_is_agreement_not_an_error
         assert not passed(base + [{"id": "z_sound", "status": "refuted", "stated": stated}], {"verdict": "refused"})
     # a certified verdict never has a failed claim to agree with
     assert not passed(agreed, {"verdict": "certified"})
+
+
+def test_a_box_whose_rows_say_otherwise_is_refused(cert):
+    """The checks read a box's bounds; its rows A x <= b (what a reader of the certificate may use)
+    widened in one place is caught by given_sets (found by review: the rows were never read)."""
+    def widen_rows(c):
+        Z = c["sets"]["Z"]
+        Z["b"] = [2 * Z["b"][0]] + Z["b"][1:]
+    results = recheck(_tampered(cert, widen_rows), only=["z_sound"])
+    got = {r["id"]: r for r in results}
+    assert got["given_sets"]["status"] == "refuted" and "Z: its rows" in got["given_sets"]["detail"], got["given_sets"]
+    assert not passed(results)
