@@ -171,3 +171,18 @@ def test_remembered_error_supports_change_nothing(manipulator, monkeypatch):
             with pytest.raises(ValueError):
                 sup.E[0] = 0.0
     assert all(np.array_equal(a, b) for a, b in zip(runs[512], runs[0]))
+
+
+def test_a_failed_rounding_check_of_z_hat_leaves_no_input_not_the_fallback(manipulator, monkeypatch):
+    """Paper scheme: when ``r_k <= r̄`` fails, the shifted candidate's input (through ŵ_k) rests on
+    that very bound, so the step has no verified input (the code before the fix applied it)."""
+    d = manipulator
+    ctrl = Controller(d)
+    X0 = d.sets["X0"]
+    x0 = 0.5 * (np.asarray(X0.lower) + np.asarray(X0.upper))
+    u0, info0 = ctrl.step(x0)
+    assert u0 is not None and ctrl.prev_plan is not None        # a candidate exists for the next step
+    monkeypatch.setattr(ctrl, "r_bar", np.full_like(ctrl.r_bar, -1.0))   # every r_k <= r̄ check fails
+    u, info = ctrl.step(x0)
+    assert u is None and info.source == "none"
+    assert any("r_bar" in e for e in info.events)

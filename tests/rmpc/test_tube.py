@@ -225,3 +225,17 @@ def test_the_rounding_of_the_nominal_arithmetic_is_held_to_its_budget(di):
     ctrl.rho_bar = np.zeros_like(ctrl.rho_bar)   # no budget: the stored nominal's rounding exceeds it
     ok, why, *_ = ctrl._checked(z_hat, 0.0, info.plan, v_lo, v_hi)
     assert not ok and "rounding" in why
+
+
+def test_a_failed_rounding_check_of_z_hat_leaves_no_input_not_the_fallback(di, monkeypatch):
+    """Tube scheme: when ``r_k <= r̄`` fails, the candidate's applied input ``v̄_{1|k} + K(ẑ_k − z̄⁺)``
+    rests on that very bound: no verified input (the code before the fix checked and applied it)."""
+    ctrl = vr.Controller(di)
+    X0 = di.sets["X0"]
+    x0 = 0.5 * (np.asarray(X0.lower) + np.asarray(X0.upper))
+    u0, _ = ctrl.step(x0)
+    assert u0 is not None and ctrl.prev_vbar is not None
+    monkeypatch.setattr(ctrl, "r_bar", np.full_like(ctrl.r_bar, -1.0))
+    u, info = ctrl.step(x0)
+    assert u is None and info.source == "none"
+    assert any("r_bar" in e for e in info.events)

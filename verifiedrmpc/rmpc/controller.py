@@ -422,7 +422,9 @@ class Controller:
         finite = bool(np.all(np.isfinite(z_hat)))
         if not finite:
             events.append("the estimate is not finite: no plan can be checked")
-        if plan is None and finite:
+        if plan is None and finite and z_ok:
+            # (a failed check r_k <= r_bar leaves no verified input: the candidate's applied input,
+            # through ŵ_k, rests on that very bound)
             cand = None
             if self.prev_plan is not None:
                 cand, src = self._candidate(z_hat), "fallback"

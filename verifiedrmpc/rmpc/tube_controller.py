@@ -225,7 +225,9 @@ class TubeController(Controller):
                 events.append(f"QP status {res.status}")
         if not finite:
             events.append("the estimate is not finite: no plan can be checked")
-        if source == "none" and finite:
+        if source == "none" and finite and z_ok:
+            # (a failed check r_k <= r_bar leaves no verified input: the candidate's applied input
+            # v̄_{1|k} + K(ẑ_k − z̄⁺) rests on that very bound)
             cand, src = None, None
             if self.prev_vbar is not None and self.z_nom is not None:
                 cand, src = self._candidate(), "fallback"
