@@ -19,9 +19,10 @@ import sys
 import tempfile
 
 from .errors import VerifiedRMPCError
-from .symbolic.summary import derivation_json
 
-__all__ = ["main", "derivation_report", "derivation_json", "write_atomic"]
+# The tool's numerics and its symbolic layer are imported inside the commands that use them:
+# `verifiedrmpc recheck` must load none of them (the re-checker's independence).
+__all__ = ["main", "derivation_report", "write_atomic"]
 
 EXIT_OK, EXIT_REFUSED, EXIT_USAGE, EXIT_INTERNAL = 0, 1, 2, 3
 
@@ -299,6 +300,7 @@ def _cmd_derive(args, out):
     checks = regularity_checks(plant, lin)
     print("\n".join(derivation_report(plant, lin, comparison, checks)), file=out)
     if args.json:
+        from .symbolic.summary import derivation_json
         _write_json(args.json, derivation_json(plant, lin, comparison, checks))
     return EXIT_OK
 

@@ -20,12 +20,11 @@ import time
 from .claims import CHECKS, CONFIRMED, NOT, REFUTED, Context, given_sets
 from .evidence import Evidence, claim
 from .derive import derive
+from .fields import stated_fields, verdict
+from .validate import CertificateError, RecheckError, loads, numbers, ranges
 
-__all__ = ["recheck", "recheck_text", "summary", "passed", "RecheckError", "CONFIRMED", "REFUTED", "NOT"]
-
-
-class RecheckError(ValueError):
-    """A malformed certificate or a plant file that does not match it (exit 2)."""
+__all__ = ["recheck", "recheck_text", "summary", "passed", "loads", "RecheckError", "CertificateError", "CONFIRMED",
+           "REFUTED", "NOT"]
 
 
 def _plant(cert, plant_arg):
@@ -68,19 +67,33 @@ def recheck(cert, plant_arg=None, progress=None, only=None, replay=True):
     ``stated`` is the status the certificate gives the claim.  Raises :class:`RecheckError` on a
     certificate that does not follow the schema or a plant whose text does not match it.
     """
+    numbers(cert)
     _validate(cert)
     if not isinstance(cert.get("derivation"), dict) or not {"T", "T_inv", "relative_degree"} <= set(cert["derivation"]):
         raise RecheckError("the certificate has no derivation section with T, T_inv and relative_degree")
     plant = _plant(cert, plant_arg)
-    degrees = [int(d) for d in json.loads(cert["derivation"]["relative_degree"])] \
-        if isinstance(cert["derivation"]["relative_degree"], str) else list(cert["derivation"]["relative_degree"])
+    degrees = cert["derivation"]["relative_degree"]
+    if isinstance(degrees, str):
+        try:
+            degrees = json.loads(degrees)
+        except ValueError:
+            degrees = None
+    if not isinstance(degrees, list) or not all(isinstance(d, int) and not isinstance(d, bool) and d >= 1
+                                                for d in degrees):
+        raise CertificateError("derivation.relative_degree", f"expected a list of positive integers, found {degrees!r}")
+    if sum(degrees) != len(plant.states) or len(degrees) != len(plant.inputs):
+        raise CertificateError("derivation.relative_degree", f"{degrees} for a plant of {len(plant.states)} states "
+                               f"and {len(plant.inputs)} inputs")
+    ranges(cert, len(plant.states), len(plant.inputs))
     ctx = Context(cert, plant, derive(plant, degrees))
     stated = {c["id"]: c["status"] for c in cert["claims"]}
     out = []
     t0 = time.perf_counter()
-    status, detail = given_sets(ctx)
-    out.append({"id": "given_sets", "status": status, "detail": detail, "time_s": time.perf_counter() - t0,
-                "stated": None})
+    for cid, check in (("given_sets", given_sets), ("stated_fields", stated_fields), ("verdict", verdict)):
+        t0 = time.perf_counter()
+        status, detail = _run(check, ctx, Evidence(None))
+        out.append({"id": cid, "status": status, "detail": detail, "time_s": time.perf_counter() - t0,
+                    "stated": None})
     stored = (cert.get("recheck") or {}).get("evidence") or {} if replay else {}
     for cid, check in CHECKS.items():
         if only is not None and cid not in only:
@@ -89,16 +102,35 @@ def recheck(cert, plant_arg=None, progress=None, only=None, replay=True):
             progress(cid)
         t0 = time.perf_counter()
         ev = Evidence(stored.get(cid))
-        try:
-            with claim(ev):
-                status, detail = check(ctx)
-        except Exception as exc:  # noqa: BLE001 - a check that cannot complete confirms nothing
-            status, detail = NOT, f"the check could not complete: {type(exc).__name__}: {exc}"
-        if ev.text():
-            detail = f"{detail} [{ev.text()}]"
+        status, detail = _run(check, ctx, ev)
+        note = ""
+        if status != CONFIRMED and any(ev.replayed.values()):
+            # evidence only costs time: a verdict reached with replayed items is not final unless it
+            # confirms (a loose but valid basis can leave a true bound undecided); search afresh,
+            # forgetting what the claims cached under that evidence
+            ctx.cache.clear()
+            ev = Evidence(None)
+            status, detail = _run(check, ctx, ev)
+            note = "the replayed evidence did not confirm: searched again; "
+        if ev.text() or note:
+            detail = f"{detail} [{note}{ev.text()}]"
         out.append({"id": cid, "status": status, "detail": detail, "time_s": time.perf_counter() - t0,
                     "stated": stated.get(cid), "evidence": ev.recorded})
     return out
+
+
+#: what every re-check establishes before the claims, and every exit 0 needs: the given sets, the
+#: stated fields no claim contains, and a verdict its claims support
+PRELIMINARY = ("given_sets", "stated_fields", "verdict")
+
+
+def _run(check, ctx, ev):
+    """``check(ctx)`` with ``ev`` the current evidence; a check that raises confirms nothing."""
+    try:
+        with claim(ev):
+            return check(ctx)
+    except Exception as exc:  # noqa: BLE001 - a check that cannot complete confirms nothing
+        return NOT, f"the check could not complete: {type(exc).__name__}: {exc}"
 
 
 def summary(cert, plant_arg=None):
@@ -128,13 +160,13 @@ def passed(results, cert=None):
     verdict with a claim skipped, inconclusive or missing is not confirmed)."""
     if any(r["status"] == REFUTED and r["stated"] != "fail" for r in results):
         return False                   # (a claim the certificate itself fails may well be refuted)
-    if any(r["id"] == "given_sets" and r["status"] != CONFIRMED for r in results):
+    if any(r["id"] in PRELIMINARY and r["status"] != CONFIRMED for r in results):
         return False
     if not all(r["status"] == CONFIRMED for r in results if r["stated"] == "pass"):
         return False
     if cert is not None and cert.get("verdict") == "certified":
         for r in results:
-            if r["id"] == "given_sets":
+            if r["id"] in PRELIMINARY:
                 continue
             ok = (r["stated"] == "pass" and r["status"] == CONFIRMED) or \
                 (r["stated"] == "not_applicable" and r["status"] == "not applicable")

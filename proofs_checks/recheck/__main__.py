@@ -5,10 +5,9 @@ that it does not itself mark *fail*; 1 otherwise; 2 on a malformed certificate o
 """
 
 import argparse
-import json
 import sys
 
-from . import RecheckError, passed, recheck, recheck_text
+from . import RecheckError, loads, passed, recheck, recheck_text
 
 
 def main(argv=None, out=None):
@@ -19,8 +18,8 @@ def main(argv=None, out=None):
     args = parser.parse_args(argv)
     try:
         with open(args.certificate, encoding="utf-8") as fh:
-            cert = json.load(fh)
-    except (OSError, ValueError) as exc:
+            cert = loads(fh.read())
+    except (OSError, ValueError, RecursionError) as exc:
         print(f"verifiedrmpc recheck: error: {args.certificate}: {exc}", file=sys.stderr)
         return 2
     try:

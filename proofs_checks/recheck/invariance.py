@@ -265,11 +265,15 @@ def _vertex_box(ctx):
     return plans, verts, B0, pieces, None if ok else "T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0 not decided"
 
 
-def _replay_plans(ctx, plans, verts, steps, slacks, terminal, P):
+def _replay_plans(ctx, plans, verts, steps, slacks, terminal, P, loose=None):
     """Each vertex plan propagated exactly through ``z⁺ = A z + B v`` (the Brunovsky chains):
     ``slacks(j, z_j, v_j)`` (the scheme's rows at step j) all ``>= 0`` for ``j < steps``, and the
     point ``terminal(z_steps, plan)`` in P_f.  ``(None, smallest slack)``, or ``(status, why)``
-    at the first plan that breaks a row (refuted) or has the wrong length (not confirmed)."""
+    at the first plan that breaks a row or has the wrong length (not confirmed).  A broken row
+    refutes only if it is broken on ``loose(j, z_j, v_j)`` too: the rows formed with *lower*
+    bounds of the supports they subtract (``slacks`` itself where its rows are exact) — a row
+    formed with an upper bound is tighter than the true one, and breaking it proves nothing."""
+    loose = slacks if loose is None else loose
     A, B = ctx.der.A, ctx.der.B
     worst = None
     for p, z0 in zip(plans, verts):
@@ -281,8 +285,12 @@ def _replay_plans(ctx, plans, verts, steps, slacks, terminal, P):
             low = min(slacks(j, z, plan[j]))
             worst = low if worst is None else min(worst, low)
             if low < 0:
-                return REFUTED, (f"the plan at the vertex {[fmt(v) for v in z0]} violates a row of step {j} by "
-                                 f"{fmt(-low)} (exact)")
+                lows = loose(j, z, plan[j])
+                proven = lows is not None and min(lows) < 0
+                return (REFUTED if proven else NOT), (
+                    f"the plan at the vertex {[fmt(v) for v in z0]} violates a row of step {j} by {fmt(-low)} "
+                    + ("(exact)" if proven else "(against rows formed with upper bounds of support LPs: not a "
+                                                "refutation)"))
             z = [a + b for a, b in zip(matvec(A, z), matvec(B, plan[j]))]
         end = terminal(z, plan)
         for row, b in zip(P.H, P.h):
@@ -343,6 +351,33 @@ def _paper_initial_feasibility(ctx):
                        "convexity every start in B0 is feasible")
 
 
+def tube_rows(ctx, S, Et, K, lower=False):
+    """The tube scheme's constant tightenings: ``(hS_hi, hS_lo, t_hi, t_lo)`` with ``hS_hi[i]``,
+    ``hS_lo[i]`` bounds of ``h_S(e_i)``, ``h_S(−e_i)`` (so ``Z ⊖ S`` is ``−Z_lo − hS_lo ≤ ... ``,
+    ``z_i ≤ Z_hi − hS_hi``) and ``t_hi``, ``t_lo`` of ``h_{K(S ⊕ Ẽ_max)}(±K_i)``: upper bounds of
+    the supports (the rows are then sound), or with ``lower`` lower bounds (the loosest rows the
+    sets can give: a stated row beyond them is refuted).  None when a support is not bounded."""
+    n, m = ctx.n, len(K)
+    unit = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
+    bound = S.lower if lower else S.support
+    hs_hi, hs_lo = [], []
+    for i in range(n):
+        a, b = bound(unit[i]), bound([-x for x in unit[i]])
+        if a is None or b is None:
+            return None
+        hs_hi.append(a)
+        hs_lo.append(b)
+    t_hi, t_lo = [], []
+    for i in range(m):
+        ck = [K[i][j] for j in range(n)]
+        a, b = bound(ck), bound([-x for x in ck])
+        if a is None or b is None:
+            return None
+        t_hi.append(a + zonotope_support(ck, *Et))
+        t_lo.append(b + zonotope_support([-x for x in ck], *Et))
+    return hs_hi, hs_lo, t_hi, t_lo
+
+
 def initial_feasibility(ctx):
     if ctx.scheme != "tube":
         return _paper_initial_feasibility(ctx)
@@ -356,33 +391,27 @@ def initial_feasibility(ctx):
         return NOT, "the certificate lacks S, P_f, Ẽ_max, Z or V_inner_global"
     S, P = Polytope(S_set["A"], S_set["b"]), Polytope(P_set["A"], P_set["b"])
     _, K = closed_loop(ctx)
-    unit = [[Fraction(int(i == j)) for j in range(n)] for i in range(n)]
-    # Z ⊖ S: upper bounds of +z_i and −z_i
-    g_hi, g_lo = [], []
-    for i in range(n):
-        a, b = S.support(unit[i]), S.support([-x for x in unit[i]])
-        if a is None or b is None:
-            return NOT, "a support of S could not be bounded"
-        g_hi.append(Z[1][i] - a)
-        g_lo.append(Z[0][i] + b)
-    # K(S ⊕ Ẽ_max): upper bounds of ±(K s)_i, to tighten the input boxes of j >= 1
-    t_hi, t_lo = [], []
-    for i in range(m):
-        ck = [K[i][j] for j in range(n)]
-        a, b = S.support(ck), S.support([-x for x in ck])
-        if a is None or b is None:
-            return NOT, "a support of K S could not be bounded"
-        t_hi.append(a + zonotope_support(ck, *Et))
-        t_lo.append(b + zonotope_support([-x for x in ck], *Et))
+    rows = tube_rows(ctx, S, Et, K)
+    if rows is None:
+        return NOT, "a support of S or K S could not be bounded"
     boxes = [(vec(lo), vec(hi)) for lo, hi in (ctx.ctrl.get("initial_input_boxes") or {}).get("boxes") or []]
 
-    def slacks(j, z, v):
-        Vj = boxes[j] if j < len(boxes) else V
-        vlo, vhi = (Vj if j == 0 else ([a + t for a, t in zip(Vj[0], t_lo)], [b - t for b, t in zip(Vj[1], t_hi)]))
-        return ([g_hi[i] - z[i] for i in range(n)] + [z[i] - g_lo[i] for i in range(n)] +
-                [vhi[i] - v[i] for i in range(m)] + [v[i] - vlo[i] for i in range(m)])
+    def slacks_of(r):
+        if r is None:
+            return None
+        g_hi, g_lo, t_hi, t_lo = r
 
-    status, worst = _replay_plans(ctx, plans, verts, int(ctx.ctrl["N"]), slacks, lambda z, plan: z, P)
+        def slacks(j, z, v):
+            Vj = boxes[j] if j < len(boxes) else V
+            vlo, vhi = (Vj if j == 0 else ([a + t for a, t in zip(Vj[0], t_lo)], [b - t for b, t in zip(Vj[1], t_hi)]))
+            return ([Z[1][i] - g_hi[i] - z[i] for i in range(n)] + [z[i] - Z[0][i] - g_lo[i] for i in range(n)] +
+                    [vhi[i] - v[i] for i in range(m)] + [v[i] - vlo[i] for i in range(m)])
+        return slacks
+
+    loose_rows = tube_rows(ctx, S, Et, K, lower=True)
+    loose = slacks_of(loose_rows)
+    status, worst = _replay_plans(ctx, plans, verts, int(ctx.ctrl["N"]), slacks_of(rows), lambda z, plan: z, P,
+                                  loose=loose if loose is not None else (lambda j, z, v: None))
     if status is not None:
         return status, worst
     return CONFIRMED, (f"every one of the {len(plans)} vertex plans meets Z ⊖ S, the input boxes (V_0 at j = 0, "

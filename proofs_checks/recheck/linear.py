@@ -217,6 +217,24 @@ class Polytope:
             ev.record("bases", item, False)
         return bound
 
+    def lower(self, c):
+        """A rigorous *lower* bound of ``max c^T x`` over the polytope: ``c^T p`` at a point ``p``
+        proven (exactly) to lie in it — HiGHS's optimal vertex, pulled towards the origin by
+        ``2^-k`` until every row holds exactly (the origin lies in the sets this is asked of);
+        None when no such point is found.  A refutation needs this side: an upper bound that a
+        stated number exceeds proves nothing wrong with the number."""
+        c = [F(x) for x in c]
+        res = scipy.optimize.linprog(-np.array([float(x) for x in c]), A_ub=self._Hf, b_ub=self._hf,
+                                     bounds=[(None, None)] * self.n, method="highs")
+        if res.status != 0 or res.x is None:
+            return None
+        x = [F(float(v)) for v in res.x]
+        for k in (0, 40, 30, 20, 10):
+            p = [v * (1 - Fraction(1, 2 ** k)) if k else v for v in x]
+            if all(dot(row, p) <= b for row, b in zip(self.H, self.h)):
+                return dot(c, p)
+        return None
+
     def _search(self, c):
         """``(bound, item)``: the bound from HiGHS's proposal and what it rests on (a basis, or the
         float multipliers; None without a bound)."""
