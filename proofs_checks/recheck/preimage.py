@@ -174,6 +174,68 @@ def injective(ctx):
     return ctx.cache["injective"]
 
 
+def _same(a, b):
+    """True when the expressions are equal (expanded difference 0, else SymPy's simplification),
+    False when they differ, None when SymPy cannot decide."""
+    d = as_expr(a) - as_expr(b)
+    if d == 0 or sympy.expand(d) == 0:
+        return True
+    return is_zero(d)
+
+
+def stated_derivation(ctx):
+    """The derivation the certificate states beyond T — the plant's f, G, h as parsed from its file,
+    and M, the Hessians, b, R and u(x, v) — against the re-derivation (``u`` through ``R u + b ≡
+    v``); ``None`` when all agree, else ``(status, why)`` (refuted on a proven difference)."""
+    der, d, plant = ctx.der, ctx.cert["derivation"], ctx.plant
+    xs = list(der.states)
+    vs = sympy.symbols(" ".join(f"v{i + 1}" for i in range(len(plant.inputs))), real=True)
+    vs = list(vs) if len(plant.inputs) > 1 else [vs]
+    names = {s.name: s for s in xs} | {v.name: v for v in vs}
+    hess = [[[sympy.diff(t, a, b) for b in xs] for a in xs] for t in der.T]
+    u_stated = d.get("u")
+    wanted = {"f": list(plant.f), "G": plant.G.tolist(), "h": list(plant.h), "M": der.M.tolist(),
+              "hessians": hess, "b": list(der.b), "R": der.R.tolist()}
+
+    def flat(x, prefix):
+        if isinstance(x, list):
+            for i, y in enumerate(x):
+                yield from flat(y, prefix + (i + 1,))
+        else:
+            yield prefix, x
+
+    for key, exact in wanted.items():
+        if key not in d:
+            continue
+        got = dict(flat(d[key], ()))
+        want = dict(flat(exact, ()))
+        if set(got) != set(want):
+            return REFUTED, f"derivation.{key} has the shape of {len(got)} entries, the re-derivation {len(want)}"
+        for where, text in got.items():
+            label = f"derivation.{key}[{','.join(map(str, where))}]"
+            try:
+                stated = parse_expression(text, names)
+            except Exception as exc:  # noqa: BLE001 - a string the parser refuses is not evidence
+                return NOT, f"{label} could not be parsed: {exc}"
+            same = _same(stated, want[where])
+            if same is not True:
+                return (REFUTED if same is False else NOT), (f"{label} = {text} differs from the re-derived "
+                                                             f"{want[where]}" + ("" if same is False else " (undecided)"))
+    if u_stated is not None:
+        try:
+            u = [parse_expression(t, names) for t in u_stated]
+        except Exception as exc:  # noqa: BLE001
+            return NOT, f"derivation.u could not be parsed: {exc}"
+        if len(u) != len(vs):
+            return REFUTED, f"derivation.u has {len(u)} entries for {len(vs)} inputs"
+        for i in range(len(vs)):
+            same = _same(sum((der.R[i, j] * u[j] for j in range(len(vs))), der.b[i]), vs[i])
+            if same is not True:
+                return (REFUTED if same is False else NOT), (f"derivation.u: b + R u ≡ v fails in row {i + 1}" +
+                                                             ("" if same is False else " (undecided)"))
+    return None
+
+
 def fl_derivation(ctx):
     der, cert = ctx.der, ctx.cert
     if sum(der.degrees) != ctx.n:
@@ -190,6 +252,9 @@ def fl_derivation(ctx):
     for i, (a, b) in enumerate(zip(der.T, stated)):
         if is_zero(a - b) is not True:
             return REFUTED, f"T[{i + 1}] of the certificate ({b}) differs from the re-derived {a}"
+    differs = stated_derivation(ctx)
+    if differs:
+        return differs
     E = box_hull(ctx.box("E"), ctx.given("E", False))
     tube = ctx.box("intersample_tube")
     st, omega, why = preimage(ctx)
@@ -202,7 +267,8 @@ def fl_derivation(ctx):
     t_status, t_pieces = injective(ctx)
     if t_status != "proven":
         return NOT, "the interval hull of M over box_hull(X ⊕ E, tube) is not proven regular (T injective undecided)"
-    return CONFIRMED, (f"re-derived T equals the certificate's; L_g L_f^k h ≡ 0 below the relative degrees "
+    return CONFIRMED, (f"re-derived T equals the certificate's (and its stated f, G, h, M, Hessians, b, R and "
+                       f"u(x, v)); L_g L_f^k h ≡ 0 below the relative degrees "
                        f"{der.degrees}; R nonsingular on box_hull(Ω' ⊕ E, tube) ({pieces_text(r_pieces)}); every matrix of "
                        f"the hull of M over box_hull(X ⊕ E, tube) nonsingular (T injective there; entries enclosed on "
                        f"{pieces_text(t_pieces)})")
