@@ -21,7 +21,7 @@ from .claims import CHECKS, CONFIRMED, NOT, REFUTED, Context, given_sets
 from .evidence import Evidence, claim
 from .derive import derive
 from .fields import stated_fields, verdict
-from .validate import CertificateError, RecheckError, loads, numbers, ranges
+from .validate import CertificateError, key_path, RecheckError, loads, numbers, ranges
 
 __all__ = ["recheck", "recheck_text", "summary", "passed", "loads", "RecheckError", "CertificateError", "CONFIRMED",
            "REFUTED", "NOT"]
@@ -51,8 +51,8 @@ def _validate(cert):
     try:
         jsonschema.validate(cert, schema)
     except jsonschema.ValidationError as exc:
-        where = "/".join(str(p) for p in exc.absolute_path) or "(top level)"
-        raise RecheckError(f"the certificate does not follow its schema at {where}: {exc.message[:200]}") from None
+        raise CertificateError(key_path(tuple(exc.absolute_path)),
+                               f"the certificate does not follow its schema: {exc.message[:200]}") from None
 
 
 def recheck(cert, plant_arg=None, progress=None, only=None, replay=True):

@@ -70,6 +70,13 @@ def _plant_settings(ctx):
     for key, exact in (("A_float", der.A), ("B_float", der.B)):
         if key in d:
             out += _same_matrix(d[key], exact, f"derivation.{key}")
+    names = {"states": [x.name for x in plant.states], "inputs": [u.name for u in plant.inputs],
+             "constraints": plant.constraints}
+    for key, want in names.items():
+        if key in d and d[key] != want:
+            out.append(f"derivation.{key} = {d[key]!r}, the plant file's {want!r}")
+    if "tau" in d and str(d["tau"]) != str(ctrl.get("tau_exact")):
+        out.append(f"derivation.tau = {d['tau']!r}, controller.tau_exact = {ctrl.get('tau_exact')!r}")
     for key, exact in (("A", der.A), ("B", der.B)):
         if key in d:
             try:

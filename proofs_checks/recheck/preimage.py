@@ -3,6 +3,7 @@ origin, and the regions ``z_sound`` and ``x0_sound`` — with the box Ω' ⊇ T�
 claims are stated on."""
 
 import itertools
+import math
 from fractions import Fraction
 
 import sympy
@@ -34,6 +35,20 @@ def given_sets(ctx):
             if not bool(clo <= lo and chi >= hi):
                 out.append(f"{name} coordinate {i + 1}: the certificate's [{fmt(got[0][i])}, {fmt(got[1][i])}] does "
                            f"not contain the plant file's [{lo}, {hi}]")
+    for name in ("X", "U"):
+        spec, got = ctx.plant.sets.get(name), ctx.box(name)
+        if spec is None or not hasattr(spec, "lower") or got is None:
+            continue
+        for i, (lo, hi) in enumerate(zip(spec.lower, spec.upper)):
+            # written rounded outward, the file's box to within an ulp or two (the checks use the
+            # file's box itself, rounded inward; a consumer of the stated box rounds it inward too)
+            clo, chi = sympy.Rational(got[0][i].numerator, got[0][i].denominator), \
+                sympy.Rational(got[1][i].numerator, got[1][i].denominator)
+            near = [float(sympy.N(v, 50)) for v in (lo, hi)]
+            close = all(abs(float(c) - w) <= 2 * math.ulp(w) for c, w in zip((got[0][i], got[1][i]), near))
+            if not (bool(clo <= lo and chi >= hi) and close):
+                out.append(f"{name} coordinate {i + 1}: the certificate's [{float(got[0][i])!r}, {float(got[1][i])!r}] "
+                           f"is not the plant file's [{lo}, {hi}] rounded outward")
     out += _box_forms(ctx.sets)
     if ctx.given("X", True) is None:
         out.append("X is not a box in the plant file (not re-checked yet)")
@@ -50,8 +65,8 @@ def given_sets(ctx):
             same = stated[key] == value
         if not same:
             out.append(f"controller.{key}: the certificate states {stated[key]!r}, the plant file {value!r}")
-    return (CONFIRMED, "the certificate's E (D, W) contain the plant file's (exact); X and U are read from the "
-                       "plant file, rounded inward; its period, scheme and constraint semantics are the file's") \
+    return (CONFIRMED, "the certificate's E (D, W) contain the plant file's (exact), its X, U are the file's "
+                       "rounded outward; X and U are read from the plant file, rounded inward; its period, scheme and constraint semantics are the file's") \
         if not out else (REFUTED, "; ".join(out))
 
 

@@ -18,7 +18,7 @@ naming the key) what cannot be a true certificate's number:
 import json
 import math
 
-__all__ = ["RecheckError", "CertificateError", "loads", "numbers", "ranges", "INT_LIMIT"]
+__all__ = ["RecheckError", "CertificateError", "loads", "numbers", "ranges", "key_path", "INT_LIMIT"]
 
 #: integers beyond this magnitude are refused: no count, index, seed or horizon comes near it,
 #: and a float field written as a huge integer is not a double the tool computed with
@@ -90,7 +90,8 @@ def loads(text):
     return data
 
 
-def _path(path):
+def key_path(path):
+    """``controller.tube.rho_bar[0]`` for the path ``('controller', 'tube', 'rho_bar', 0)``."""
     return "".join(f"[{p}]" if isinstance(p, int) else (f".{p}" if i else str(p)) for i, p in enumerate(path)) \
         or "(top level)"
 
@@ -99,14 +100,14 @@ def numbers(data, path=()):
     """Walk ``data``: refuse (:class:`CertificateError`) a repeated key, a non-finite float, an
     integer beyond :data:`INT_LIMIT` or a token :func:`loads` refused, naming where."""
     if isinstance(data, _Bad):
-        raise CertificateError(_path(path), f"{data.text!r} is {data.why}")
+        raise CertificateError(key_path(path), f"{data.text!r} is {data.why}")
     if isinstance(data, dict):
         if getattr(data, "duplicates", ()):
-            raise CertificateError(_path(path + (data.duplicates[0],)), "the key is given twice in one object "
+            raise CertificateError(key_path(path + (data.duplicates[0],)), "the key is given twice in one object "
                                    "(a reader would keep only one of them)")
         for key, value in data.items():
             if not isinstance(key, str):
-                raise CertificateError(_path(path), f"a key {key!r} that is not a string")
+                raise CertificateError(key_path(path), f"a key {key!r} that is not a string")
             numbers(value, path + (key,))
     elif isinstance(data, (list, tuple)):
         for i, value in enumerate(data):
@@ -115,12 +116,12 @@ def numbers(data, path=()):
         return
     elif isinstance(data, float):
         if not math.isfinite(data):
-            raise CertificateError(_path(path), f"{data!r} is not a finite number")
+            raise CertificateError(key_path(path), f"{data!r} is not a finite number")
     elif isinstance(data, int):
         if abs(data) >= INT_LIMIT:
-            raise CertificateError(_path(path), "an integer beyond 2^63")
+            raise CertificateError(key_path(path), "an integer beyond 2^63")
     else:
-        raise CertificateError(_path(path), f"a value of type {type(data).__name__}, not a JSON value")
+        raise CertificateError(key_path(path), f"a value of type {type(data).__name__}, not a JSON value")
 
 
 def _is_number(x):
