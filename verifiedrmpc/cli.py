@@ -17,6 +17,7 @@ import math
 import os
 import sys
 import tempfile
+import time
 
 from .errors import VerifiedRMPCError
 
@@ -446,9 +447,12 @@ def _cmd_certify(args, out):
             print("margin table:", file=out)
             print("\n".join(_margin_lines(cert["design"]["margins"])), file=out)
     if not args.no_recheck:
-        from proofs_checks.recheck import summary
-        cert["recheck"] = summary(cert, args.plant)
-        print(f"re-checked independently: {cert['recheck']['text']}", file=out)
+        from proofs_checks.recheck import attach
+        t0 = time.perf_counter()
+        attach(cert, args.plant)
+        cert.setdefault("timing", {})["recheck_s"] = time.perf_counter() - t0
+        print(f"re-checked independently: {cert['recheck']['text']}" +
+              ("" if cert["recheck"]["complete"] else " — not a complete confirmation"), file=out)
     _write_json(json_path, cert)
     from .report import render_report
     write_atomic(html_path, render_report(cert))

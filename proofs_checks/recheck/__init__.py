@@ -23,7 +23,7 @@ from .derive import derive
 from .fields import stated_fields, verdict
 from .validate import CertificateError, key_path, RecheckError, loads, numbers, ranges
 
-__all__ = ["recheck", "recheck_text", "summary", "passed", "loads", "RecheckError", "CertificateError", "CONFIRMED",
+__all__ = ["recheck", "recheck_text", "summary", "attach", "passed", "loads", "RecheckError", "CertificateError", "CONFIRMED",
            "REFUTED", "NOT"]
 
 
@@ -141,7 +141,8 @@ def summary(cert, plant_arg=None):
     try:
         results = recheck(cert, plant_arg)
     except RecheckError as exc:
-        return {"confirmed": 0, "of": 0, "text": f"not run: {exc}", "claims": [], "time_s": time.perf_counter() - t0}
+        return {"confirmed": 0, "of": 0, "text": f"not run: {exc}", "claims": [], "time_s": time.perf_counter() - t0,
+                "complete": False}
     stated = [r for r in results if r["stated"] == "pass"]
     ok = sum(r["status"] == CONFIRMED for r in stated)
     refuted = [r["id"] for r in results if r["status"] == REFUTED and r["stated"] != "fail"]
@@ -149,8 +150,26 @@ def summary(cert, plant_arg=None):
     text = (f"{ok}/{len(stated)} confirmed" + (f"; refuted: {', '.join(refuted)}" if refuted else "") +
             (f"; refuted as the certificate states: {', '.join(agreed)}" if agreed else ""))
     return {"confirmed": ok, "of": len(stated), "text": text, "time_s": time.perf_counter() - t0,
+            "complete": passed(results, cert),
             "claims": [{k: r[k] for k in ("id", "status", "detail")} for r in results],
             "evidence": {r["id"]: r["evidence"] for r in results if r.get("evidence") and any(r["evidence"].values())}}
+
+
+def attach(cert, plant_arg=None):
+    """Re-check ``cert`` and record it (``cert["recheck"]``, :func:`summary`).  A *certified*
+    certificate whose re-check is not complete keeps the tool's verdict, but its text begins
+    ``certified; independent re-check: k of n confirmed (claim: why; …)``, so that it never reads
+    like a fully confirmed one.  Returns the record."""
+    rec = summary(cert, plant_arg)
+    cert["recheck"] = rec
+    if cert.get("verdict") == "certified" and not rec["complete"]:
+        why = [f"{r['id']}: {r['status']}, {r['detail'][:160]}" for r in rec["claims"]
+               if r["status"] not in (CONFIRMED, "not applicable")]
+        rest = cert.get("verdict_text", "certified")
+        rest = rest[len("certified"):].lstrip() if rest.startswith("certified") else rest
+        cert["verdict_text"] = (f"certified; independent re-check: {rec['confirmed']} of {rec['of']} confirmed "
+                                f"({'; '.join(why) or rec['text']}) — {rest}")
+    return rec
 
 
 def passed(results, cert=None):
