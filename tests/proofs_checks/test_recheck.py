@@ -262,7 +262,8 @@ def test_a_certified_verdict_with_claims_not_passed_is_never_exit_0(cert):
     for x in c["claims"]:
         x["status"] = "inconclusive"
     results = recheck(c, only=["pf_nonempty"])
-    assert passed(results) and not passed(results, c)
+    assert not passed(results, c)
+    assert {r["id"]: r["status"] for r in results}["verdict"] == "refuted"   # the verdict line names it too
     assert passed(recheck(cert), cert)
 
 

@@ -357,3 +357,24 @@ def test_every_field_of_a_certificate_is_named_in_the_docs(name):
 def test_the_field_list_fails_on_a_field_it_does_not_name(manipulator):
     c = _edit(manipulator, lambda c: c["controller"].update(new_gain=[[1.0]]))
     assert "controller.new_gain" in _paths(c) - _documented()
+
+
+# ------------------------------------------------------------------ a partial re-check is said
+
+def test_a_partial_re_check_of_a_certified_certificate_never_reads_like_a_full_one(manipulator, monkeypatch):
+    from proofs_checks.recheck import attach, claims
+    from verifiedrmpc.report import render_report
+    c = copy.deepcopy(manipulator)
+    monkeypatch.setitem(claims.CHECKS, "v_inner_sound", lambda ctx: ("not confirmed", "undecided in the test"))
+    import proofs_checks.recheck as rc
+    monkeypatch.setattr(rc, "CHECKS", claims.CHECKS)
+    rec = attach(c)
+    assert rec["complete"] is False and rec["confirmed"] == rec["of"] - 1
+    assert c["verdict"] == "certified"
+    assert c["verdict_text"].startswith(f"certified; independent re-check: {rec['of'] - 1} of {rec['of']} confirmed "
+                                        "(v_inner_sound: not confirmed, undecided in the test")
+    html = render_report(c)
+    assert 'class="verdict certified partial"' in html and "independent re-check:" in html
+    full = copy.deepcopy(manipulator)
+    monkeypatch.undo()
+    assert attach(full)["complete"] is True and full["verdict_text"] == manipulator["verdict_text"]
