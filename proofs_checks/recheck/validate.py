@@ -157,6 +157,12 @@ def _scalar(ctrl, key, where, positive=False, required=True):
 def ranges(cert, n, m):
     """The ranges and shapes the numbers' meanings require, for a plant of ``n`` states and ``m``
     inputs (raises :class:`CertificateError` naming the key)."""
+    seen = set()
+    for i, c in enumerate(cert.get("claims") or []):
+        cid = c.get("id") if isinstance(c, dict) else None
+        if cid in seen:
+            raise CertificateError(f"claims[{i}].id", f"the claim {cid!r} is listed twice")
+        seen.add(cid)
     ctrl = cert["controller"]
     where = "controller"
     N = ctrl.get("N")

@@ -163,13 +163,18 @@ def test_bad_numbers_and_repeated_keys_exit_2_naming_the_key(edit, key, tmp_path
     (("sets", "E", "upper", 0), float("nan"), "sets.E.upper[0]"),
     (("controller", "N"), 0, "controller.N"),
     (("controller", "r_bar"), [1e-11] * 3, "controller.r_bar"),
+    (("claims", 17), {"id": "lemma3", "status": "pass", "kind": "empirical", "detail": "", "witness": None},
+     "claims[17].id"),
 ])
 def test_out_of_range_numbers_of_a_dict_certificate_are_refused(manipulator, path, value, key):
     def put(c):
         o = c
         for k in path[:-1]:
             o = o[k]
-        o[path[-1]] = value
+        if isinstance(o, list) and path[-1] == len(o):
+            o.append(value)
+        else:
+            o[path[-1]] = value
     _refused_naming(_edit(manipulator, put), key)
 
 
