@@ -139,10 +139,27 @@ def _tube_rows(ctx):
     return problems, proven
 
 
+def _x0_reach(ctx):
+    """``X0_reach`` is the box the initial input boxes were grown from: it contains X0 and is the
+    first reach set the boxes were verified on (``reach[0]``)."""
+    boxes = ctx.ctrl.get("initial_input_boxes")
+    if not isinstance(boxes, dict) or boxes.get("X0_reach") is None:
+        return []
+    R0 = [vec(v) for v in boxes["X0_reach"]]
+    X0 = ctx.box("X0")
+    out = []
+    if X0 is not None and not all(a <= b and c <= d for a, b, c, d in zip(R0[0], X0[0], X0[1], R0[1])):
+        out.append("controller.initial_input_boxes.X0_reach does not contain X0")
+    reach = boxes.get("reach") or []
+    if reach and [vec(v) for v in reach[0]] != R0:
+        out.append("controller.initial_input_boxes.X0_reach is not reach[0], the set the first box was verified on")
+    return out
+
+
 def stated_fields(ctx):
     """``(status, detail)``: the controller's stated numbers that no claim contains, compared with
     their sources (refuted on a proven difference, not confirmed where a bound is undecided)."""
-    out = _plant_settings(ctx)
+    out = _plant_settings(ctx) + _x0_reach(ctx)
     proven = True
     if ctx.scheme == "tube":
         rows, rows_proven = _tube_rows(ctx)

@@ -15,14 +15,14 @@ from .balls import (as_expr, bisect_until, compile_expr, Enclosure, endpoints, e
 from .context import (axes_of, balls_of, box_add, box_hull, box_inside, BUDGET, CONFIRMED, fmt, linear_range,
                        NOT, pieces_text, REFUTED, WIDEN, within)
 from .derive import is_zero
-from .linear import F
+from .linear import F, vec, zonotope_support
 
 
 def given_sets(ctx):
     """The sets the design computed with contain the plant file's E, D and W (when given); X and U
     are taken from the plant file itself (rounded inward) by every check below."""
     out = []
-    for name in ("E", "D", "W"):
+    for name in ("E", "D", "W", "X0", "Z"):
         spec, got = ctx.plant.sets.get(name), ctx.box(name)
         if spec is None or not hasattr(spec, "lower"):
             continue
@@ -49,6 +49,7 @@ def given_sets(ctx):
             if not (bool(clo <= lo and chi >= hi) and close):
                 out.append(f"{name} coordinate {i + 1}: the certificate's [{float(got[0][i])!r}, {float(got[1][i])!r}] "
                            f"is not the plant file's [{lo}, {hi}] rounded outward")
+    out += _stated_beyond_the_file(ctx)
     out += _box_forms(ctx.sets)
     if ctx.given("X", True) is None:
         out.append("X is not a box in the plant file (not re-checked yet)")
@@ -70,6 +71,32 @@ def given_sets(ctx):
         if not out else (REFUTED, "; ".join(out))
 
 
+
+
+def _stated_beyond_the_file(ctx):
+    """What a certificate may not state beyond its plant file: a disturbance set D the file does not
+    give (the claims are checked without one), a W other than its own W_sound where the file says
+    ``W = "auto"``, rows of a zonotope (Ẽ_max, Ŵ_max) that do not contain it."""
+    out = []
+    D = ctx.box("D")
+    if ctx.plant.sets.get("D") is None and ctx.sets.get("D") is not None:
+        if D is None or any(v != 0 for v in D[0] + D[1]):
+            out.append("the certificate states a disturbance set D; the plant file gives none (the claims are "
+                       "re-checked without a disturbance)")
+    if ctx.plant.sets.get("W") is None:
+        W, Ws = ctx.box("W"), ctx.box("W_sound")
+        if W is not None and Ws is not None and W != Ws:
+            out.append('the plant file says W = "auto", but the certificate\'s W is not its W_sound')
+    for name in ("E_tilde_max", "W_hat_max"):
+        s = ctx.sets.get(name)
+        if not isinstance(s, dict) or "generators" not in s or "A" not in s:
+            continue
+        centre, G = vec(s["center"]), [vec(r) for r in s["generators"]]
+        for k, (row, b) in enumerate(zip(s["A"], s["b"])):
+            if zonotope_support(vec(row), centre, G) > F(b):
+                out.append(f"sets.{name}: row {k + 1} of A x <= b cuts the zonotope its centre and generators give")
+                break
+    return out
 
 
 BOX_SETS = ("X", "U", "E", "D", "W", "W_sound", "Z", "X0", "V_inner_global", "intersample_tube")
@@ -251,6 +278,30 @@ def stated_derivation(ctx):
     return None
 
 
+def stated_tube(ctx):
+    """``(status, pieces)``: the certificate's ``intersample_tube`` contains every one-period flow
+    from Ω' under U (the flow enclosure on pieces of Ω'; cached).  The boxes this claim's
+    injectivity and regularity are shown on include that tube, so a tube smaller than the flow
+    would leave states of the loop outside them."""
+    if "stated_tube" not in ctx.cache:
+        from .context import flow_of, SUBSTEPS
+        tube = ctx.box("intersample_tube")
+        _, omega, _ = preimage(ctx)
+        flow, U = flow_of(ctx), ctx.given("U", False)
+        if tube is None or omega is None or flow is None or U is None:
+            ctx.cache["stated_tube"] = ("undecided", 0)
+        else:
+            def holds(lo, hi):
+                try:
+                    got, _ = flow.period((lo, hi), U, ctx.tau, SUBSTEPS)
+                except Undecided:
+                    return None
+                return True if box_inside(got, tube) else None
+            status, pieces, _ = bisect_until(omega[0], omega[1], holds, BUDGET // 4)
+            ctx.cache["stated_tube"] = (status, pieces)
+    return ctx.cache["stated_tube"]
+
+
 def fl_derivation(ctx):
     der, cert = ctx.der, ctx.cert
     if sum(der.degrees) != ctx.n:
@@ -264,6 +315,8 @@ def fl_derivation(ctx):
         stated = [parse_expression(t, names) for t in cert["derivation"]["T"]]
     except Exception as exc:  # noqa: BLE001 - a certificate string the parser refuses is not evidence
         return NOT, f"the certificate's T could not be parsed: {exc}"
+    if len(stated) != len(der.T):
+        return REFUTED, f"the certificate's T has {len(stated)} components, the re-derived T {len(der.T)}"
     for i, (a, b) in enumerate(zip(der.T, stated)):
         if is_zero(a - b) is not True:
             return REFUTED, f"T[{i + 1}] of the certificate ({b}) differs from the re-derived {a}"
@@ -282,11 +335,15 @@ def fl_derivation(ctx):
     t_status, t_pieces = injective(ctx)
     if t_status != "proven":
         return NOT, "the interval hull of M over box_hull(X ⊕ E, tube) is not proven regular (T injective undecided)"
+    s_status, s_pieces = stated_tube(ctx)
+    if s_status != "proven":
+        return NOT, (f"the certificate's intersample_tube is not shown to contain the one-period flow from Ω' under U "
+                     f"(within {BUDGET // 4} pieces): the boxes above rest on it")
     return CONFIRMED, (f"re-derived T equals the certificate's (and its stated f, G, h, M, Hessians, b, R and "
                        f"u(x, v)); L_g L_f^k h ≡ 0 below the relative degrees "
                        f"{der.degrees}; R nonsingular on box_hull(Ω' ⊕ E, tube) ({pieces_text(r_pieces)}); every matrix of "
                        f"the hull of M over box_hull(X ⊕ E, tube) nonsingular (T injective there; entries enclosed on "
-                       f"{pieces_text(t_pieces)})")
+                       f"{pieces_text(t_pieces)}); the tube contains the one-period flow from Ω' ({pieces_text(s_pieces)})")
 
 
 
@@ -309,6 +366,8 @@ def t_inverse(ctx):
     zs = list(zs) if ctx.n > 1 else [zs]
     names = {z.name: z for z in zs}
     inv = [parse_expression(t, names) for t in d["T_inv"]]
+    if len(inv) != ctx.n:
+        return None
     sub = dict(zip(ctx.plant.states, inv))
     if not all(is_zero(t.xreplace(sub) - z) is True for t, z in zip(ctx.der.T, zs)):
         return None
