@@ -172,22 +172,37 @@ def _clip_faces(R, stated, omega):
     return lo, hi
 
 
+#: the Taylor order of a period's end box where the flow's own order does not decide a piece: the
+#: Lagrange remainder ``τ^p/p! L_p(a-priori box)`` does not shrink with the piece (from a point it
+#: is still ``τ^p/p!`` times the range of ``L_p`` over the tube), so that no subdivision can prove
+#: a target with less slack than it.  On the flexible joint manipulator with U = ±9 the tool's R_1
+#: lies 7.0e-8 above the flow of R_0's vertices in x4, where order 4 in one step leaves 7.7e-6
+#: from a point (order 6: 6.4e-9)
+REACH_ORDER_STEP = 2
+
+
 def _reach_contained(flow, R, U, tau, omega, target, substeps=REACH_SUBSTEPS):
     """``RT_τ(R, U) ∩ Ω' ⊆ target``, bisecting ``R × U`` (the states and the held input): on
-    small pieces the Taylor enclosure tends to the true image, so a target with any slack over
-    the true reach set is confirmed within the budget."""
+    small pieces the Taylor enclosure tends to the true image up to its Lagrange remainder, so a
+    piece the flow's own order does not decide is enclosed again with the order raised by
+    ``REACH_ORDER_STEP`` (then a target with slack over the true reach set above that order's
+    remainder is confirmed within the budget)."""
     n = len(R[0])
+    # (none raised with a disturbance, where the end box is the first-order one alone, nor for a
+    # field whose higher Lie derivatives SymPy forms only in minutes: Flow.raised)
+    orders = [flow.order] + [p for p in [flow.raised(REACH_ORDER_STEP)] if p is not None]
 
-    def image(lo, hi):
-        return flow.period((lo[:n], hi[:n]), (lo[n:], hi[n:]), tau, substeps)[1]
+    def image(lo, hi, order):
+        return flow.period((lo[:n], hi[:n]), (lo[n:], hi[n:]), tau, substeps, order)[1]
 
     def holds(lo, hi):
         try:
-            cut = intersect(image(lo, hi), omega)
-            if cut is None or box_inside(cut, target):
-                return True
+            for order in orders:
+                cut = intersect(image(lo, hi, order), omega)
+                if cut is None or box_inside(cut, target):
+                    return True
             centre = [(Fraction(a) + Fraction(b)) / 2 for a, b in zip(lo, hi)]
-            end = image(centre, centre)
+            end = image(centre, centre, orders[-1])
         except Undecided:
             return None
         # the flow of one start and input lands, proven, inside Ω' and outside the target

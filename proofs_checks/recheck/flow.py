@@ -22,13 +22,31 @@ from fractions import Fraction
 
 import sympy
 
-from .balls import Undecided, compile_expr, endpoints, evaluate, exact, interval
+from .balls import Undecided, compile_expr, compile_many, endpoints, evaluate, exact, interval
 
 __all__ = ["Flow"]
 
 INFLATION = Fraction(1, 8)     # a-priori box grown by this fraction of its width (plus a floor) per try
 TRIES = 12
 ORDER = 4                      # Taylor order of the step's end box
+#: a raised order (:meth:`Flow.raised`) is formed only for a field whose Lie derivatives of the
+#: flow's own order count at most this many operations: SymPy forms the next ones by
+#: differentiating them unexpanded, in 1-8 s on the manipulator, the DC motor, the pendulum and
+#: the coupled oscillators (at most 430 operations), in 135 s on the two-link arm (24861)
+RAISE_OPS = 4000
+
+
+def _each(fns):
+    """The compiled expressions ``fns`` as one function of the balls (a list of values)."""
+    return lambda balls: [f(balls) for f in fns]
+
+
+def _values(fn, balls):
+    """``fn(balls)``; raises :class:`Undecided` on a value that is not finite."""
+    out = fn(balls)
+    if not all(v.is_finite() for v in out):
+        raise Undecided("an enclosure is not finite on this box")
+    return out
 
 
 def _hull(a, b):
@@ -46,23 +64,48 @@ class Flow:
         ys = xs + us
         self.n, self.N, self.ys, self.order = len(xs), len(ys), ys, order
         self.fns = [compile_expr(e, ys) for e in field]
-        # Lie derivatives of the identity along the field: the Taylor coefficients of y(t)
+        self.field_expr = field
+        # Lie derivatives of the identity along the field: the Taylor coefficients of y(t), formed
+        # up to the highest order asked for (a step may ask for more than ``order``)
         self.lie = [sympy.Matrix(ys)]
-        for _ in range(order):
-            self.lie.append(self.lie[-1].jacobian(ys) * field)
-        self._taylor = {}
+        self._lie_to(order)
+        self._taylor, self._ops = {}, None
 
-    def _taylor_fns(self, h):
-        """Compiled ``P(y) = Σ_{k<p} h^k/k! L_k(y)``, its Jacobian, and ``h^p/p! L_p`` for one ``h``."""
-        if h not in self._taylor:
+    def raised(self, step):
+        """``order + step`` where a higher order can tighten the end box and its Lie derivatives
+        are affordable (``RAISE_OPS``), else None (with a disturbance the end box is the
+        first-order one alone)."""
+        if self.D is not None or step <= 0:
+            return None
+        if self._ops is None:
+            self._ops = sum(sympy.count_ops(e) for e in self.lie[self.order])
+        return self.order + step if self._ops <= RAISE_OPS else None
+
+    def _lie_to(self, order):
+        while len(self.lie) <= order:
+            self.lie.append(self.lie[-1].jacobian(self.ys) * self.field_expr)
+
+    def _taylor_fns(self, h, order=None):
+        """``P(y) = Σ_{k<p} h^k/k! L_k(y)``, its Jacobian, and ``h^p/p! L_p`` for one ``h`` and the
+        order ``p`` (the flow's own by default), each compiled as one function of the balls of ``y``
+        returning the list of values."""
+        p = self.order if order is None else order
+        if (h, p) not in self._taylor:
+            self._lie_to(p)
             hs = sympy.Rational(h.numerator, h.denominator)
-            P = sum((self.lie[k] * hs ** k / sympy.factorial(k) for k in range(self.order)),
+            P = sum((self.lie[k] * hs ** k / sympy.factorial(k) for k in range(p)),
                     sympy.zeros(self.N, 1))
-            rem = self.lie[self.order] * hs ** self.order / sympy.factorial(self.order)
-            self._taylor[h] = ([compile_expr(e, self.ys) for e in P],
-                               [compile_expr(e, self.ys) for e in P.jacobian(self.ys)],
-                               [compile_expr(e, self.ys) for e in rem])
-        return self._taylor[h]
+            rem = self.lie[p] * hs ** p / sympy.factorial(p)
+            if p == self.order:
+                self._taylor[h, p] = (_each([compile_expr(e, self.ys) for e in P]),
+                                      _each([compile_expr(e, self.ys) for e in P.jacobian(self.ys)]),
+                                      _each([compile_expr(e, self.ys) for e in rem]))
+            else:
+                # a raised order: its Lie derivatives repeat their subexpressions many times over,
+                # each evaluated once (SymPy's cse, :func:`~.balls.compile_many`)
+                self._taylor[h, p] = (compile_many(list(P), self.ys), compile_many(list(P.jacobian(self.ys)), self.ys),
+                                      compile_many(list(rem), self.ys))
+        return self._taylor[h, p]
 
     @staticmethod
     def _balls(box):
@@ -84,16 +127,16 @@ class Flow:
             return g
         return [(a + dl, b + dh) for (a, b), dl, dh in zip(g, self.D[0], self.D[1])]
 
-    def _end(self, Y0, h, B):
+    def _end(self, Y0, h, B, order=None):
         """The box at ``h`` by Taylor's formula of order ``p`` (Lagrange remainder over the a-priori
         box ``B``), the polynomial part in centred form:
         ``y(h) ∈ P(c) + ∇P(Y0) (Y0 − c) + h^p/p! L_p(B)``, ``c`` the centre of ``Y0``."""
         N = self.N
-        P, JP, rem = self._taylor_fns(h)
+        P, JP, rem = self._taylor_fns(h, order)
         c = [(a + b) / 2 for a, b in zip(*Y0)]
-        Pc = evaluate(P, [exact(v) for v in c])
-        Jb = evaluate(JP, self._balls(Y0))
-        S = evaluate(rem, self._balls(B))
+        Pc = _values(P, [exact(v) for v in c])
+        Jb = _values(JP, self._balls(Y0))
+        S = _values(rem, self._balls(B))
         dev = [interval(a - ci, b - ci) for a, b, ci in zip(Y0[0], Y0[1], c)]
         lo, hi = [], []
         for i in range(N):
@@ -126,8 +169,9 @@ class Flow:
             B = new
         raise Undecided("no a-priori enclosure of the flow was found")
 
-    def step(self, Y0, h):
-        """``(enclosure on [0, h], box at h)`` as exact rational boxes of ``y``; raises Undecided."""
+    def step(self, Y0, h, order=None):
+        """``(enclosure on [0, h], box at h)`` as exact rational boxes of ``y``; raises Undecided.
+        ``order``: the Taylor order of the end box (the flow's own by default)."""
         def image(B):
             g = self._field(B)
             return ([a + min(Fraction(0), h * f[0]) for a, f in zip(Y0[0], g)],
@@ -140,20 +184,21 @@ class Flow:
                 first = ([a + h * f[0] for a, f in zip(Y0[0], g)], [b + h * f[1] for b, f in zip(Y0[1], g)])
                 if self.D is not None:
                     return new, first
-                second = self._end(Y0, h, new)
+                second = self._end(Y0, h, new, order)
                 return new, ([max(a, b) for a, b in zip(first[0], second[0])],
                              [min(a, b) for a, b in zip(first[1], second[1])])
             B = new
         raise Undecided("no a-priori enclosure of the flow was found on a step")
 
-    def period(self, B0, U, tau, substeps):
+    def period(self, B0, U, tau, substeps, order=None):
         """``(tube, end)``: boxes of ``x`` enclosing every solution from ``B0`` under any constant
-        input in ``U`` on ``[0, tau]`` and at ``tau``."""
+        input in ``U`` on ``[0, tau]`` and at ``tau`` (``order``: the Taylor order of the steps'
+        end boxes, the flow's own by default)."""
         h = Fraction(tau) / substeps
         Y = (list(B0[0]) + list(U[0]), list(B0[1]) + list(U[1]))
         tube = Y
         for _ in range(substeps):
-            enc, Y = self.step(Y, h)
+            enc, Y = self.step(Y, h, order)
             tube = _hull(tube, enc)
         n = self.n
         return (tube[0][:n], tube[1][:n]), (Y[0][:n], Y[1][:n])
