@@ -383,3 +383,57 @@ def test_a_partial_re_check_of_a_certified_certificate_never_reads_like_a_full_o
     full = copy.deepcopy(manipulator)
     monkeypatch.undo()
     assert attach(full)["complete"] is True and full["verdict_text"] == manipulator["verdict_text"]
+
+
+# ------------------------------------------------------------------ the independent attack's findings
+
+def _given(cert, plant=None):
+    return {r["id"]: r for r in recheck(cert, plant, only=())}
+
+
+def test_a_disturbance_the_plant_file_does_not_give_is_refused(manipulator):
+    A = [[float(i == j) for j in range(4)] for i in range(4)] + [[-float(i == j) for j in range(4)] for i in range(4)]
+    c = _edit(manipulator, lambda c: c["sets"].update(D={"A": A, "b": [1.0] * 8, "lower": [-1.0] * 4, "upper": [1.0] * 4}))
+    got = _given(c)["given_sets"]
+    assert got["status"] == "refused" or got["status"] == "refuted"
+    assert "disturbance" in got["detail"]
+
+
+def test_w_sound_tampered_below_an_auto_W_is_refused(manipulator):
+    def attack(c):
+        Ws = c["sets"]["W_sound"]
+        c["sets"]["W_sound"] = {**Ws, "lower": [0.0] * 4, "upper": [0.0] * 4, "b": [0.0] * 8}
+    got = _given(_edit(manipulator, attack))["given_sets"]
+    assert got["status"] == "refuted" and "W_sound" in got["detail"]
+
+
+def test_zonotope_rows_that_cut_the_zonotope_are_refused(manipulator):
+    c = _edit(manipulator, lambda c: c["sets"]["E_tilde_max"].update(b=[1e-9] * len(c["sets"]["E_tilde_max"]["b"])))
+    got = _given(c)["given_sets"]
+    assert got["status"] == "refuted" and "E_tilde_max" in got["detail"]
+
+
+def test_an_x0_reach_that_misses_x0_is_refused(manipulator):
+    c = _edit(manipulator, lambda c: c["controller"]["initial_input_boxes"].update(X0_reach=[[0.0] * 4, [0.0] * 4]))
+    assert "X0_reach" in _one_refuted(recheck(c, only=()))
+
+
+@pytest.mark.parametrize("edit", [lambda T: T + ["x1**2"], lambda T: T[:2]])
+def test_a_stated_T_of_the_wrong_length_is_refuted(manipulator, edit):
+    c = _edit(manipulator, lambda c: c["derivation"].update(T=edit(c["derivation"]["T"])))
+    got = {r["id"]: r for r in recheck(c, only=["fl_derivation"])}
+    assert got["fl_derivation"]["status"] == "refuted" and "components" in got["fl_derivation"]["detail"]
+
+
+def test_a_plant_files_x0_larger_than_the_certificates_is_refused(manipulator, tmp_path):
+    """The file's X0 is the set of starts the user asks for: x = (π/4, 0, 0, 0) lies in it and T₁(x) = π/4
+    exceeds Z₁'s upper bound, so a certificate that kept a smaller X0 does not vouch for it."""
+    from verifiedrmpc.plant import load_plant
+    text = load_plant("manipulator").text.replace('W = "auto"\n', 'W = "auto"\nX0 = { lower = ["-pi/4", "-pi/4", '
+                                                 '"-pi", "-pi"], upper = ["pi/4", "pi/4", "pi", "pi"] }\n', 1)
+    assert Fraction(manipulator["sets"]["Z"]["upper"][0]) < Fraction(785, 1000)
+    path = tmp_path / "m_x0.toml"
+    path.write_text(text)
+    c = _edit(manipulator, lambda c: c["provenance"].update(plant_sha256=hashlib.sha256(text.encode()).hexdigest()))
+    got = _given(c, str(path))["given_sets"]
+    assert got["status"] == "refuted" and "X0" in got["detail"]
