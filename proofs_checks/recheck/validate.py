@@ -202,16 +202,15 @@ def ranges(cert, n, m):
     if isinstance(boxes, dict):
         for i, box in enumerate(boxes.get("boxes") or []):
             _matrix(box, 2, m, f"controller.initial_input_boxes.boxes[{i}]")
-        for key in ("X0_reach",):
-            if boxes.get(key) is not None:
-                _matrix(boxes[key], 2, n, f"controller.initial_input_boxes.{key}")
+        if boxes.get("X0_reach") is not None:
+            _matrix(boxes["X0_reach"], 2, n, "controller.initial_input_boxes.X0_reach")
         for i, box in enumerate(boxes.get("reach") or []):
             _matrix(box, 2, n, f"controller.initial_input_boxes.reach[{i}]")
     _sets(cert.get("sets") or {}, n, m)
 
 
-#: the space each set of the certificate lives in: its number of coordinates
 def _dims(n, m):
+    """The number of coordinates of each set whose space is fixed (the others: their rows' width)."""
     return {"X": n, "E": n, "D": n, "W": n, "W_sound": n, "Z": n, "X0": n, "E_tilde_max": n, "W_hat_max": n,
             "intersample_tube": n, "S": n, "U": m, "V_inner_global": m}
 

@@ -395,7 +395,7 @@ def test_a_disturbance_the_plant_file_does_not_give_is_refused(manipulator):
     A = [[float(i == j) for j in range(4)] for i in range(4)] + [[-float(i == j) for j in range(4)] for i in range(4)]
     c = _edit(manipulator, lambda c: c["sets"].update(D={"A": A, "b": [1.0] * 8, "lower": [-1.0] * 4, "upper": [1.0] * 4}))
     got = _given(c)["given_sets"]
-    assert got["status"] == "refused" or got["status"] == "refuted"
+    assert got["status"] == "refuted"
     assert "disturbance" in got["detail"]
 
 
