@@ -12,8 +12,8 @@ from verifiedrmpc.plant.expressions import parse_expression
 
 from .balls import (as_expr, bisect_until, compile_expr, Enclosure, endpoints, evaluate, exact, interval,
     Undecided)
-from .context import (axes_of, balls_of, box_add, box_hull, box_inside, BUDGET, CONFIRMED, fmt, linear_range,
-                       NOT, pieces_text, REFUTED, WIDEN, within)
+from .context import (axes_of, balls_of, box_add, box_hull, box_inside, BUDGET, CONFIRMED, flow_of, fmt, linear_range,
+                       NOT, pieces_text, REFUTED, SUBSTEPS, WIDEN, within)
 from .derive import is_zero
 from .linear import F, vec, zonotope_support
 
@@ -203,6 +203,47 @@ def injectivity_box(ctx):
     return box_hull(box_add(ctx.given("X", False), E), ctx.box("intersample_tube"))
 
 
+def own_tube(ctx, omega):
+    """``(tube, why)``: this checker's own enclosure of every solution from Ω' under U and D on
+    ``[0, τ]`` — the hull of the flow's one-period tubes over pieces of Ω' (``tube`` None when
+    the flow cannot enclose them).  The certificate's ``intersample_tube`` is not trusted: it
+    only sets how fine the pieces are cut (a piece is cut until its tube lies in
+    ``box_hull(X ⊕ E, intersample_tube)``, else in X), and every box this checker proves T
+    injective or R regular on is formed with this tube."""
+    if "own_tube" in ctx.cache:
+        return ctx.cache["own_tube"]
+    flow, U = flow_of(ctx), ctx.given("U", False)
+    if flow is None or U is None:
+        ctx.cache["own_tube"] = (None, "no one-period tube: the plant's disturbance D or U is not a box "
+                                       "(not re-checked yet)")
+        return ctx.cache["own_tube"]
+    X = ctx.given("X", False)
+    stated = ctx.box("intersample_tube")
+    E = box_hull(ctx.box("E"), ctx.given("E", False))
+    target = box_hull(box_add(X, E), stated) if stated is not None and E is not None else X
+    hull = [None, None]
+
+    def holds(lo, hi):
+        try:
+            tube, _ = flow.period((lo, hi), U, ctx.tau, SUBSTEPS)
+        except Undecided:
+            return None
+        if not box_inside(tube, target):
+            return None
+        hull[0] = tube[0] if hull[0] is None else [min(a, b) for a, b in zip(hull[0], tube[0])]
+        hull[1] = tube[1] if hull[1] is None else [max(a, b) for a, b in zip(hull[1], tube[1])]
+        return True
+
+    status, pieces, _ = bisect_until(omega[0], omega[1], holds, BUDGET // 4)
+    if status != "proven":
+        ctx.cache["own_tube"] = (None, f"the one-period tube from Ω' not enclosed inside box_hull(X ⊕ E, "
+                                       f"intersample_tube) within {BUDGET // 4} pieces")
+    else:
+        ctx.cache["own_tube"] = ((hull[0], hull[1]), f"the one-period tube from Ω' under U enclosed here "
+                                                     f"({pieces_text(pieces)} of Ω', {SUBSTEPS} first-order steps each)")
+    return ctx.cache["own_tube"]
+
+
 def injective(ctx):
     """``(status, pieces)`` of the proof that T is injective on :func:`injectivity_box` (every
     matrix of the hull of M over it nonsingular; cached): Ω' encloses every state of that box
@@ -300,20 +341,27 @@ def fl_derivation(ctx):
     if differs:
         return differs
     E = box_hull(ctx.box("E"), ctx.given("E", False))
-    tube = ctx.box("intersample_tube")
     st, omega, why = preimage(ctx)
     if omega is None:
         return NOT, f"no box Ω' ⊇ T^-1(Z): {why}"
+    tube, tube_why = own_tube(ctx, omega)
+    if tube is None:
+        return NOT, tube_why
     r_box = box_hull(box_add(omega, E), tube)
     r_status, r_pieces, _ = regular_on(der.R, der.states, r_box, True)
     if r_status != "proven":
         return NOT, f"R(x) not proven nonsingular on box_hull(Ω ⊕ E, tube) within {BUDGET} pieces"
     t_status, t_pieces = injective(ctx)
+    if t_status == "proven" and not box_inside(tube, injectivity_box(ctx)):
+        try:
+            t_status, t_pieces, _ = regular_on(der.M, der.states, box_hull(injectivity_box(ctx), tube), False)
+        except (TypeError, IndexError):
+            t_status = "undecided"
     if t_status != "proven":
         return NOT, "the interval hull of M over box_hull(X ⊕ E, tube) is not proven regular (T injective undecided)"
 
     return CONFIRMED, (f"re-derived T equals the certificate's (and its stated f, G, h, M, Hessians, b, R and "
-                       f"u(x, v)); L_g L_f^k h ≡ 0 below the relative degrees "
+                       f"u(x, v)); {tube_why}; L_g L_f^k h ≡ 0 below the relative degrees "
                        f"{der.degrees}; R nonsingular on box_hull(Ω' ⊕ E, tube) ({pieces_text(r_pieces)}); every matrix of "
                        f"the hull of M over box_hull(X ⊕ E, tube) nonsingular (T injective there; entries enclosed on "
                        f"{pieces_text(t_pieces)})")

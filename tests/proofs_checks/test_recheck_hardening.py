@@ -437,3 +437,41 @@ def test_a_plant_files_x0_larger_than_the_certificates_is_refused(manipulator, t
     c = _edit(manipulator, lambda c: c["provenance"].update(plant_sha256=hashlib.sha256(text.encode()).hexdigest()))
     got = _given(c, str(path))["given_sets"]
     assert got["status"] == "refuted" and "X0" in got["detail"]
+
+
+# ------------------------------------------------------------------ the stated intersample tube
+
+def _context(cert):
+    from proofs_checks.recheck import _plant
+    from proofs_checks.recheck.claims import Context
+    from proofs_checks.recheck.derive import derive
+    plant = _plant(cert, None)
+    return Context(cert, plant, derive(plant, cert["derivation"]["relative_degree"]))
+
+
+@pytest.mark.parametrize("name", ["manipulator", "example2d"])
+def test_a_shrunk_intersample_tube_does_not_shrink_the_boxes_of_fl_derivation(name):
+    """The certificate's intersample_tube collapsed to the point 0: the boxes T is proven injective
+    and R regular on are formed from this checker's own tube, which still holds every simulated
+    state between samples (DOP853 of the true plant from corners of Ω' under corner inputs)."""
+    from proofs_checks.recheck.preimage import own_tube, preimage
+    from .recheck import simulate
+    cert = loads((REPORTS / f"{name}.json").read_text())
+    n = len(cert["sets"]["intersample_tube"]["lower"])
+    c = _edit(cert, lambda c: c["sets"]["intersample_tube"].update(lower=[0.0] * n, upper=[0.0] * n))
+    res = _status(recheck(c, only=["fl_derivation"]))
+    assert res["fl_derivation"] == "confirmed"
+    ctx = _context(c)
+    _, omega, _ = preimage(ctx)
+    tube, why = own_tube(ctx, omega)
+    assert tube is not None, why
+    rng = np.random.default_rng(7)
+    U = ctx.given("U", False)
+    lo, hi = np.array([float(a) for a in tube[0]]), np.array([float(b) for b in tube[1]])
+    assert np.all(hi - lo > 0)          # wider than the stated point: the stated tube was not used
+    times = np.linspace(0.0, float(ctx.tau), 9)
+    for _ in range(12):
+        x0 = [float(a if rng.random() < 0.5 else b) for a, b in zip(*omega)]
+        u = [float(a if rng.random() < 0.5 else b) for a, b in zip(*U)]
+        states, err = simulate(ctx.plant, x0, u, times)
+        assert np.all(states >= lo - 10 * err) and np.all(states <= hi + 10 * err)
