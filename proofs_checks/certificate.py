@@ -20,7 +20,7 @@ __all__ = ["build_certificate", "provenance", "verdict_of", "load_schema", "sour
            "SOURCE_DATA"]
 
 SET_KEYS = ("X", "U", "E", "D", "W", "W_sound", "Z", "X0", "E_tilde_max", "W_hat_max", "V_inner_global",
-            "Y", "C_p", "P_f", "intersample_tube", "S")
+            "Y", "C_p", "P_f", "intersample_tube", "S", "Z0", "X0_hull")
 _PACKAGES = ("numpy", "scipy", "sympy", "mpmath", "highspy", "daqp", "clarabel", "cvxpy", "numba")
 
 
@@ -118,7 +118,7 @@ def build_certificate(plant, design, claims, campaign, timing, prov):
             "tau": float(c["tau"]), "tau_exact": c.get("tau_exact"), "r_bar": c.get("r_bar"), "eps": c.get("eps"),
             "mu": c.get("mu"), "u_rounding": c.get("u_rounding"), "constraints": plant.constraints,
             "scheme": plant.scheme, "initial_input_boxes": c.get("initial_input_boxes"), "tube": c.get("tube"),
-            "vertex_plans": design.vertex_plans or []}
+            "vertex_plans": design.vertex_plans or [], "region": c.get("region")}
     sets = {key: set_to_json(design.sets.get(key)) for key in SET_KEYS}
     return jsonable({"plant": plant.name, "verdict": verdict, "verdict_text": text, "claims": claims, "sets": sets,
                      "controller": ctrl, "design": {"status": design.status, "reasons": design.reasons,

@@ -196,9 +196,14 @@ class InitialProblem:
     def check(self, z0, plan):
         """The rigorous plan check of the scheme at the point ``z0`` (a PlanCheck)."""
         z0 = np.asarray(z0, dtype=float)
+        return self.check_box(z0, z0, plan)
+
+    def check_box(self, z_lo, z_hi, plan):
+        """The rigorous plan check of the scheme for every ``ẑ_0`` in the box ``[z_lo, z_hi]``."""
+        z_lo, z_hi = np.asarray(z_lo, dtype=float), np.asarray(z_hi, dtype=float)
         if self.scheme == "paper":
-            return check_plan(self.data, z0, z0, plan, self.g, self.v_lo, self.v_hi, self.P_f.A, self.P_f.b)
-        return check_tube_plan(self.data, z0, z0, plan, self.g, self.v_lo, self.v_hi, self.P_f.A, self.P_f.b)[0]
+            return check_plan(self.data, z_lo, z_hi, plan, self.g, self.v_lo, self.v_hi, self.P_f.A, self.P_f.b)
+        return check_tube_plan(self.data, z_lo, z_hi, plan, self.g, self.v_lo, self.v_hi, self.P_f.A, self.P_f.b)[0]
 
     def verified_plan(self, z0):
         plan = self.plan_at(z0)

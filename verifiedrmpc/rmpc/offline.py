@@ -48,6 +48,7 @@ from ..sets.tolerances import MAX_SPECTRAL_RADIUS
 from .design import linear_design
 from .exact import interval_map_outer
 from .initial import initial_problem, shrunk_inner, x0_and_plans
+from .region import stage_region
 from .margins import margin_table, terminal_tail, tube_margin_table, worst_fraction
 from .regions import displacement_bound, image_hull, set_contains_box, verify_x0, verify_z, violation_text
 from .serialize import jsonable, set_from_json
@@ -64,7 +65,7 @@ __all__ = ["Design", "design", "margin_table", "terminal_tail", "DESIGN_SET_KEYS
            "STAGES", "base_state", "with_gain", "screen_candidate", "run_stages"]
 
 DESIGN_SET_KEYS = ("X", "U", "E", "D", "W", "W_sound", "Z", "X0", "E_tilde_max", "W_hat_max",
-                   "V_inner_global", "Y", "C_p", "P_f", "intersample_tube", "S")
+                   "V_inner_global", "Y", "C_p", "P_f", "intersample_tube", "S", "Z0", "X0_hull")
 
 
 @dataclass
@@ -450,6 +451,8 @@ def stage_initial(s):
     """X0, the initial input boxes and the verified vertex plans of the initial-feasibility
     certificate (:mod:`.initial`)."""
     plant = s.plant
+    if plant.scheme == "tube" and "X0" not in plant.sets and not s.screen:
+        return stage_region(s, lambda V_steps: _initial_problem(s, V_steps))
     s.say("X0 and initial feasibility")
     x0res, plans, info = x0_and_plans(plant, s.model, lambda V_steps: _initial_problem(s, V_steps), s.omega, s.Z,
                                       s.r_bar, s.checks, s.V, screen=s.screen)

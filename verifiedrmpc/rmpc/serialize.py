@@ -7,6 +7,8 @@ H-representation of an order-reduced *outer* zonotope, marked ``"H_outer": true`
 Python floats, which :mod:`json` writes with ``repr``: they read back to the same doubles.
 """
 
+from fractions import Fraction
+
 import numpy as np
 
 from ..errors import DimensionError
@@ -55,7 +57,12 @@ def set_to_json(S):
             out["H_outer"] = True
         return out
     if isinstance(S, HPolytope):
-        return {"A": S.A.tolist(), "b": S.b.tolist()}
+        out = {"A": S.A.tolist(), "b": S.b.tolist()}
+        vertices = getattr(S, "exact_vertices", None)
+        if vertices is not None:
+            # the exact vertex set of these rows (a start region): rationals as "p/q" strings
+            out["vertices"] = [[str(v) for v in w] for w in vertices]
+        return out
     raise DimensionError(f"set_to_json: expected a Box, Zonotope or HPolytope, found {type(S).__name__}")
 
 
@@ -68,4 +75,7 @@ def set_from_json(d):
     if "center" in d and "generators" in d:
         G = np.asarray(d["generators"], dtype=float)
         return Zonotope(d["center"], G.reshape(len(d["center"]), -1))
-    return HPolytope(d["A"], d["b"])
+    P = HPolytope(d["A"], d["b"])
+    if "vertices" in d:
+        P.exact_vertices = [tuple(Fraction(v) for v in w) for w in d["vertices"]]
+    return P
