@@ -12,6 +12,7 @@ import numpy as np
 
 from verifiedrmpc.reach.boxes import box_add
 from verifiedrmpc.rmpc.initial import initial_problem
+from verifiedrmpc.rmpc.region import region_initial_feasibility
 from verifiedrmpc.rmpc.tube import tube_tightening
 from verifiedrmpc.rmpc.regions import image_hull
 
@@ -49,9 +50,18 @@ def stored_problem(ctx):
 def check(ctx):
     d = ctx.design
     tube = d.controller.get("scheme", "paper") == "tube"
-    if ctx.missing("X0", "P_f", "V_inner_global", *(("S",) if tube else ())) or d.glob is None:
+    if ctx.missing("P_f", "V_inner_global", *(("S",) if tube else ())) or d.glob is None:
         return claim(ID, "inconclusive", "rigorous", "no X0 or terminal set: " + "; ".join(d.reasons))
+    if d.sets.get("Z0") is not None:
+        region = d.controller.get("region") or {}
+        if not d.vertex_plans or "P_b" not in region:
+            return claim(ID, "inconclusive", "rigorous", "the start region carries no verified plans")
+        status, detail, witness = region_initial_feasibility(stored_problem(ctx), d.sets["Z0"], d.vertex_plans,
+                                                            region["P_b"], d.sets["E_tilde_max"], d.controller["r_bar"])
+        return claim(ID, status, "rigorous", detail, witness)
     B0 = d.checks.get("initial_feasibility", {}).get("B0")
+    if d.sets.get("X0") is None:
+        return claim(ID, "inconclusive", "rigorous", "no X0 was established: " + "; ".join(d.reasons))
     if B0 is None or not d.vertex_plans:
         return claim(ID, "inconclusive", "rigorous", "the design holds no verified vertex plans")
     X0 = d.sets["X0"]

@@ -175,13 +175,25 @@ class Controller:
         self.z_form = z_form
         B0 = design.checks.get("initial_feasibility", {}).get("B0")
         self.B0 = None if B0 is None else (np.asarray(B0[0]), np.asarray(B0[1]))
-        self.vertex_plans = {tuple(p["vertex"]): np.asarray(p["plan"], dtype=float) for p in design.vertex_plans}
+        plans = design.vertex_plans or []
+        # a start region's plans sit on boxes around the exact vertices of P ⊇ Z0 ⊕ Ẽ_max ⊕ r̄;
+        # a box X0's at the vertices of B0
+        self.region_points = None
+        if plans and "box" in plans[0]:
+            self.region_points = np.array([0.5 * (np.asarray(p["box"][0]) + np.asarray(p["box"][1])) for p in plans])
+            self.region_plans = np.array([p["plan"] for p in plans], dtype=float)
+        self.vertex_plans = {} if self.region_points is not None else {
+            tuple(p["vertex"]): np.asarray(p["plan"], dtype=float) for p in plans}
         init = c.get("initial_input_boxes") or {}
         self.V_init = [(list(lo), list(hi)) for lo, hi in (init.get("boxes") or [])]
+        # the initial input boxes were formed on the reach sets of X0_reach (⊇ X0, ⊇ the region's
+        # preimage): a run whose x̂_0 lies outside X0_reach ⊕ E cannot start in X0_reach — no
+        # tables then; inside it, every start the certificate covers has its tables
         X0 = design.sets.get("X0")
-        # a run that starts with x̂_0 outside X0 ⊕ E cannot have x_0 in X0: no initial boxes then
-        self._x0E = None if X0 is None else box_add(list(map(float, X0.lower)), list(map(float, X0.upper)),
-                                                    self.model.E_lo, self.model.E_hi)
+        reach = init.get("X0_reach")
+        start = reach if reach is not None else (None if X0 is None else (list(X0.lower), list(X0.upper)))
+        self._x0E = None if start is None else box_add(list(map(float, start[0])), list(map(float, start[1])),
+                                                       self.model.E_lo, self.model.E_hi)
         # the error sets' support values by box: a pure function of the box, and the late sets of
         # the chain recur exactly (the box of Ω ⊕ E) from one step to the next
         self._support_cache = {}
@@ -359,8 +371,25 @@ class Controller:
         v[N] = self.K @ z
         return v
 
+    def _region_combination(self, z_hat):
+        """A convex combination of the start region's verified plans whose points combine to ẑ
+        (weights by an LP; None when ẑ is not in their hull).  Only a proposal: it is checked."""
+        import scipy.optimize
+        P = self.region_points
+        k = len(P)
+        A_eq = np.vstack([P.T, np.ones((1, k))])
+        b_eq = np.concatenate([np.asarray(z_hat, dtype=float), [1.0]])
+        res = scipy.optimize.linprog(np.zeros(k), A_eq=A_eq, b_eq=b_eq, bounds=[(0.0, None)] * k, method="highs")
+        if res.status != 0:
+            return None
+        w = np.clip(res.x, 0.0, None)
+        return np.tensordot(w / np.sum(w), self.region_plans, axes=1)
+
     def _vertex_combination(self, z_hat):
-        """Barycentric (multilinear) combination of the verified vertex plans at ẑ ∈ B0."""
+        """Barycentric (multilinear) combination of the verified vertex plans at ẑ ∈ B0 (a start
+        region: :meth:`_region_combination`)."""
+        if self.region_points is not None:
+            return self._region_combination(z_hat)
         if self.B0 is None or not self.vertex_plans:
             return None
         lo, hi = self.B0

@@ -47,7 +47,7 @@ from .zsearch import box_lists
 
 __all__ = ["directions", "exact_vertices", "float_vertices", "error_offsets", "Region", "choose_offsets",
            "certify_region", "membership", "polytope_volume", "region_and_plans", "largest_box_inside",
-           "verify_region", "stage_region"]
+           "verify_region", "stage_region", "interval_dot_upper", "region_box", "region_initial_feasibility"]
 
 #: bits of the dyadic grid the offsets of Z0 are rounded down to (relative to Z's scale)
 OFFSET_BITS = 24
@@ -311,8 +311,8 @@ def membership(model, D, b, X_spec, x):
     tlo, thi = np.asarray(tlo, dtype=float), np.asarray(thi, dtype=float)
     D = np.asarray(D, dtype=float)
     # rigorous bounds of d_k^T T(x) over the enclosure, then of the slack b_k − d_k^T T(x)
-    up = _interval_dot_upper(D, tlo, thi)
-    down = -_interval_dot_upper(-D, tlo, thi)
+    up = interval_dot_upper(D, tlo, thi)
+    down = -interval_dot_upper(-D, tlo, thi)
     slack_lo = rigor.sub_down(np.asarray(b, dtype=float), up)
     slack_hi = rigor.sub_up(np.asarray(b, dtype=float), down)
     k = int(np.argmin(slack_lo))
@@ -324,7 +324,7 @@ def membership(model, D, b, X_spec, x):
     return "undecided", float(slack_lo[k]), (k if in_x == "pass" else "X")
 
 
-def _interval_dot_upper(D, lo, hi):
+def interval_dot_upper(D, lo, hi):
     """Rigorous upper bounds of ``d_kᵀ t`` over the box ``[lo, hi]`` (each product rounded up,
     then an upper bound of the exact sum)."""
     pick = np.where(D >= 0, hi[None, :], lo[None, :])
@@ -340,7 +340,7 @@ REGION_GROWTH = 1.15
 CERTIFY_ATTEMPTS = 4
 
 
-def _region_box(vertices):
+def region_box(vertices):
     """The box hull of exact vertices, rounded outward to doubles."""
     lo = [min(_box_of(w)[0][i] for w in vertices) for i in range(len(vertices[0]))]
     hi = [max(_box_of(w)[1][i] for w in vertices) for i in range(len(vertices[0]))]
@@ -406,7 +406,7 @@ def region_and_plans(model, problem_for, omega, Z, E_tilde, r_bar, V_global, ste
         if best is None or region.volume > best.volume:
             best = region
         # the next round: initial input boxes formed on the preimage of a box around this region
-        hull = _region_box(vertices)
+        hull = region_box(vertices)
         nz = ([max(a * REGION_GROWTH, z) for a, z in zip(hull[0], Zlo)],
               [min(b_ * REGION_GROWTH, z) for b_, z in zip(hull[1], Zhi)])
         nxt = preimage(nz)
@@ -431,7 +431,7 @@ def largest_box_inside(model, region, X_spec, budget=64):
             tlo, thi = image_hull(model, lo, hi, budget)
         except VerifiedRMPCError:
             return False
-        up = _interval_dot_upper(region.D, np.asarray(tlo), np.asarray(thi))
+        up = interval_dot_upper(region.D, np.asarray(tlo), np.asarray(thi))
         return bool(np.all(up <= region.b))
 
     a_lo, a_hi = 0.0, 1.0
@@ -466,7 +466,7 @@ def verify_region(model, region, Z, X0, X_spec, preimage):
     for w in region.vertices:
         if any(v < a or v > b for v, a, b in zip(w, Zlo, Zhi)):
             return check_result("fail", f"the vertex {[float(v) for v in w]} of Z0 lies outside Z")
-    hull = preimage(_region_box(region.vertices))
+    hull = preimage(region_box(region.vertices))
     if hull is None or any(a < c for a, c in zip(hull[0], region.X0_reach[0])) or \
             any(b > c for b, c in zip(hull[1], region.X0_reach[1])):
         return check_result("inconclusive", "the preimage of Z0's box hull is not proven inside X0_reach")
@@ -475,7 +475,7 @@ def verify_region(model, region, Z, X0, X_spec, preimage):
     if set_contains_box(X_spec, *X0)[0] != "pass":
         return check_result("fail", "X0 is not inside X")
     tlo, thi = image_hull(model, *X0)
-    if not np.all(_interval_dot_upper(region.D, np.asarray(tlo), np.asarray(thi)) <= region.b):
+    if not np.all(interval_dot_upper(region.D, np.asarray(tlo), np.asarray(thi)) <= region.b):
         return check_result("inconclusive", "T(X0) ⊆ Z0 is not proven")
     return check_result("pass", f"Z0 ⊆ Z ({len(region.vertices)} exact vertices); {{x ∈ X : T(x) ∈ Z0}} ⊆ X0_reach "
                                 "(the preimage hull of Z0's box hull); X0 ⊆ X and T(X0) ⊆ Z0")
@@ -535,3 +535,34 @@ def stage_region(s, problem_for):
         s.refuse(f"X0: {s.checks['x0_sound']['detail']}")
 
 
+
+
+def region_initial_feasibility(problem, Z0, plans, P_b, E_tilde, r_bar):
+    """The claim ``initial_feasibility`` with a start region, from the stored data alone:
+    ``P_b >= b + e`` (e recomputed from Ẽ_max and r̄), every exact vertex of ``{A z <= P_b}``
+    inside the box of a stored plan, and every stored plan verified on its box against the rows
+    formed again.  Returns ``(status, detail, witness)``."""
+    A, b = np.asarray(Z0.A, dtype=float), np.asarray(Z0.b, dtype=float)
+    c = np.asarray(P_b, dtype=float)
+    e = error_offsets(A, E_tilde, r_bar)
+    if c.shape != b.shape or np.any(c < rigor.add_up(b, e)):
+        return "inconclusive", "P's offsets are not proven to contain Z0 ⊕ Ẽ_max ⊕ [−r̄, r̄]", None
+    boxes = [(np.asarray(p["box"][0], dtype=float), np.asarray(p["box"][1], dtype=float)) for p in plans]
+    worst = np.inf
+    for p, (lo, hi) in zip(plans, boxes):
+        plan = np.asarray(p["plan"], dtype=float)
+        if plan.shape != (problem.plan_length, problem.B.shape[1]):
+            return "inconclusive", f"a stored plan has shape {plan.shape}", None
+        chk = problem.check_box(lo, hi, plan)
+        if not chk.ok:
+            return "inconclusive", f"the stored plan on the box at {lo.tolist()} fails the rigorous check at {chk.worst}", None
+        worst = min(worst, chk.min_slack)
+    fl = [(list(map(Fraction, lo)), list(map(Fraction, hi))) for lo, hi in boxes]
+    vertices = exact_vertices(A, c)
+    for w in vertices:
+        if not any(all(a <= v <= h for v, a, h in zip(w, lo, hi)) for lo, hi in fl):
+            return "inconclusive", f"the vertex {[float(v) for v in w]} of P has no verified plan", \
+                {"vertex": [str(v) for v in w]}
+    return "pass", (f"verified plans on boxes around all {len(vertices)} exact vertices of P = {{A z <= P_b}} ⊇ "
+                    f"Z0 ⊕ Ẽ_max ⊕ [−r̄, r̄] (smallest slack {worst:.3g}); by convexity every estimate of a start "
+                    "in the region has a feasible plan"), None
