@@ -80,6 +80,11 @@ def _parser():
                                        "rationals, its own derivation)")
     r.add_argument("certificate", help="a certificate written by certify --json")
     r.add_argument("--plant", help="the plant file (default: the certificate's embedded plant or its recorded path)")
+    v = sub.add_parser("covers", help="is a state a start the certificate covers? (exit 0 certified start, 1 not "
+                                      "certified, 2 undecided or bad input)")
+    v.add_argument("certificate", help="a certificate written by certify --json")
+    v.add_argument("--x", required=True, metavar="V1,...,Vn", help="the state, comma-separated (the plant's units)")
+    v.add_argument("--plant", help="the plant file (default: the certificate's embedded plant or its recorded path)")
     t = sub.add_parser("tune", help="search a gain for the largest certified X0 and print a [controller] block")
     t.add_argument("plant", help="embedded plant name or path to a TOML plant file")
     t.add_argument("--candidates", type=_positive, default=32, metavar="C", help="weight candidates (default 32)")
@@ -488,8 +493,56 @@ def _cmd_recheck(args, out):
     return recheck_main([args.certificate] + (["--plant", args.plant] if args.plant else []), out=out)
 
 
+def _cmd_covers(args, out):
+    import hashlib
+    import json
+
+    from .plant import embedded_plants, load_plant
+    from .plant.expressions import number_from_text
+    from .rmpc.region import covers
+    from .rmpc.serialize import set_from_json
+    from .reach import compile_plant
+    from .symbolic import linearize
+    try:
+        with open(args.certificate, encoding="utf-8") as fh:
+            cert = json.load(fh)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"{args.certificate}: cannot read the certificate: {_one_line(exc)}") from None
+    if not isinstance(cert, dict) or not isinstance(cert.get("sets"), dict):
+        raise UsageError(f"{args.certificate}: key 'sets': expected an object")
+    name = args.plant or (cert.get("plant") if cert.get("plant") in dict(embedded_plants()) else
+                          (cert.get("provenance") or {}).get("plant_source"))
+    plant = load_plant(name)
+    if hashlib.sha256(plant.text.encode("utf-8")).hexdigest() != (cert.get("provenance") or {}).get("plant_sha256"):
+        raise UsageError(f"{args.certificate}: key 'provenance.plant_sha256': the plant {name!r} is not the one "
+                         "certified (its text's hash differs)")
+    try:
+        x = [float(number_from_text(t.strip())) for t in args.x.split(",")]
+    except (ValueError, TypeError, VerifiedRMPCError):
+        raise UsageError(f"--x: expected comma-separated numbers, found {args.x!r}") from None
+    if cert.get("verdict") != "certified":
+        print(f"not certified: the certificate's verdict is {cert.get('verdict')!r}", file=out)
+        return EXIT_REFUSED
+    sets = {}
+    for key in ("Z0", "X0"):
+        try:
+            sets[key] = set_from_json(cert["sets"].get(key))
+        except (TypeError, ValueError, KeyError, VerifiedRMPCError) as exc:
+            raise UsageError(f"{args.certificate}: key 'sets.{key}': {_one_line(exc)}") from None
+    model = compile_plant(plant, linearize(plant), backend="fast")
+    status, margin, where = covers(model, sets, plant.sets["X"], x)
+    region = "the region {x in X : T(x) in Z0}" if sets.get("Z0") is not None else "the box X0"
+    if where == "X":
+        print(f"{status}: x = {x} lies outside X", file=out)
+    else:
+        what = f"row {where + 1}" if isinstance(where, int) else "no row decided"
+        print(f"{status}: x = {x} against {region}; closest {what}, margin {margin:.6g}", file=out)
+    return {"certified start": EXIT_OK, "not certified": EXIT_REFUSED}.get(status, EXIT_USAGE)
+
+
 COMMANDS = {"plants": _cmd_plants, "derive": _cmd_derive, "simulate": _cmd_simulate, "certify": _cmd_certify,
-            "tune": _cmd_tune, "recheck": _cmd_recheck}
+            "tune": _cmd_tune, "recheck": _cmd_recheck,
+            "covers": _cmd_covers}
 
 
 def main(argv=None, out=None):

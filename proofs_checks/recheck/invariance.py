@@ -381,9 +381,16 @@ def tube_rows(ctx, S, Et, K, lower=False):
 def initial_feasibility(ctx):
     if ctx.scheme != "tube":
         return _paper_initial_feasibility(ctx)
-    plans, verts, B0, pieces, why = _vertex_box(ctx)
-    if why:
-        return NOT, why
+    region = ctx.sets.get("Z0") is not None
+    if region:
+        from .region import region_points
+        plans, verts, failed = region_points(ctx)
+        if failed:
+            return failed
+    else:
+        plans, verts, B0, pieces, why = _vertex_box(ctx)
+        if why:
+            return NOT, why
     n, m = ctx.n, len(ctx.plant.inputs)
     S_set, P_set, Et, Z, V = (ctx.sets.get("S"), ctx.sets.get("P_f"), zonotope_of(ctx, "E_tilde_max"), ctx.box("Z"),
                               ctx.box("V_inner_global"))
@@ -414,6 +421,11 @@ def initial_feasibility(ctx):
                                   loose=loose if loose is not None else (lambda j, z, v: None))
     if status is not None:
         return status, worst
+    if region:
+        return CONFIRMED, (f"every one of the {len(plans)} plans at the exact vertices of P = {{A z <= P_b}} meets "
+                           f"Z ⊖ S, the input boxes (V_0 at j = 0, then ⊖ K(S ⊕ Ẽ_max)) and P_f exactly (smallest "
+                           f"slack {fmt(worst)}); P ⊇ Z0 ⊕ Ẽ_max ⊕ [−r̄, r̄] row by row (exact supports); by "
+                           "convexity every estimate of a start in the region is feasible")
     return CONFIRMED, (f"every one of the {len(plans)} vertex plans meets Z ⊖ S, the input boxes (V_0 at j = 0, "
                        f"then ⊖ K(S ⊕ Ẽ_max)) and P_f exactly (smallest slack {fmt(worst)}); "
                        f"T(X0 ⊕ E) ⊕ [−r̄, r̄] ⊆ B0 ({pieces_text(pieces)}); by convexity every start in B0 is feasible")

@@ -520,6 +520,38 @@ class Krawczyk:
         return None
 
 
+def enclose_inverse(inv, zs, fns, Z, target, budget):
+    """``(status, pieces, hull)``: the closed-form T⁻¹ (components ``inv`` in the symbols ``zs``,
+    compiled ``fns``) enclosed on pieces of the box Z, each component inside ``target``'s
+    coordinate (cutting only the coordinates it contains); ``hull`` the hull of the enclosures."""
+    n = len(inv)
+    hull, total = [[None] * n, [None] * n], 0
+    for i, (fn, e) in enumerate(zip(fns, inv)):
+        exact_range = linear_range(e, zs, Z[0], Z[1])
+        if exact_range is not None:
+            if not (target[0][i] <= exact_range[0] and exact_range[1] <= target[1][i]):
+                return "undecided", total, None
+            hull[0][i], hull[1][i] = exact_range
+            continue
+        def holds(lo, hi, fn=fn, i=i):
+            try:
+                v = fn(lo, hi)[0]
+            except Undecided:
+                return None
+            if not within(v, target[0][i], target[1][i]):
+                return None
+            a, b = endpoints(v)
+            hull[0][i] = a if hull[0][i] is None else min(hull[0][i], a)
+            hull[1][i] = b if hull[1][i] is None else max(hull[1][i], b)
+            return True
+
+        status, pieces, _ = bisect_until(Z[0], Z[1], holds, budget, axes_of(e, zs))
+        total += pieces
+        if status != "proven":
+            return status, total, None
+    return "proven", total, hull
+
+
 def preimage(ctx):
     """``(status, Ω', detail)``: a box Ω' ⊇ T⁻¹(Z) inside X, from the closed-form T⁻¹ evaluated
     on pieces of Z (cached).  The checks stated on Ω use Ω', never the certificate's Ω."""
@@ -548,32 +580,7 @@ def preimage(ctx):
     fns = [Enclosure([e], zs) for e in inv]
 
     def enclose(target, budget):
-        """Each component of T^-1 on its own, cutting only the coordinates it contains."""
-        hull, total = [[None] * ctx.n, [None] * ctx.n], 0
-        for i, (fn, e) in enumerate(zip(fns, inv)):
-            exact_range = linear_range(e, zs, Z[0], Z[1])
-            if exact_range is not None:
-                if not (target[0][i] <= exact_range[0] and exact_range[1] <= target[1][i]):
-                    return "undecided", total, None
-                hull[0][i], hull[1][i] = exact_range
-                continue
-            def holds(lo, hi, fn=fn, i=i):
-                try:
-                    v = fn(lo, hi)[0]
-                except Undecided:
-                    return None
-                if not within(v, target[0][i], target[1][i]):
-                    return None
-                a, b = endpoints(v)
-                hull[0][i] = a if hull[0][i] is None else min(hull[0][i], a)
-                hull[1][i] = b if hull[1][i] is None else max(hull[1][i], b)
-                return True
-
-            status, pieces, _ = bisect_until(Z[0], Z[1], holds, budget, axes_of(e, zs))
-            total += pieces
-            if status != "proven":
-                return status, total, None
-        return "proven", total, hull
+        return enclose_inverse(inv, zs, fns, Z, target, budget)
 
     # the certificate's Ω (the box the tool's sets were formed on) when T^-1(Z) is proven inside
     # it; else the hull of the enclosures inside X; else (a certificate that fails z_sound) the
@@ -689,6 +696,10 @@ def x0_sound(ctx):
     status, pieces, _ = bisect_until(X0[0], X0[1], holds, BUDGET)
     if status != "proven":
         return NOT, f"T(X0) ⊆ Z not decided within {BUDGET} pieces"
+    if ctx.sets.get("Z0") is not None:
+        from .region import region_x0
+        st, detail = region_x0(ctx, X0)
+        return st, f"T(X0) ⊆ Z ({pieces_text(pieces)}, Arb balls) and X0 ⊆ X (exact); {detail}"
     return CONFIRMED, f"T(X0) ⊆ Z ({pieces_text(pieces)}, Arb balls) and X0 ⊆ X (exact)"
 
 

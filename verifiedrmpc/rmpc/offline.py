@@ -107,6 +107,14 @@ class Design:
                          "margins": self.margins, "checks": self.checks, "vertex_plans": self.vertex_plans,
                          "timing": self.timing, "info": self.info})
 
+    def covers(self, x):
+        """Is ``x`` a start this design certifies?  ``(status, margin, where)``: ``"certified
+        start"``, ``"not certified"`` or ``"undecided"`` (decided with outward rounding: ``x ∈ X``
+        and ``T(x) ∈ Z0`` for a start region, ``x ∈ X0`` for a box), the closest row's margin and
+        which row (:func:`~verifiedrmpc.rmpc.region.covers`)."""
+        from .region import covers
+        return covers(self.model, self.sets, self.plant.sets["X"], x)
+
     @classmethod
     def from_json(cls, data, plant=None):
         """Rebuild a design written by :meth:`to_json` (the plant is reloaded by name unless

@@ -434,6 +434,21 @@ def largest_box_inside(model, region, X_spec, budget=64):
         up = interval_dot_upper(region.D, np.asarray(tlo), np.asarray(thi))
         return bool(np.all(up <= region.b))
 
+    # the shape: the box of largest volume whose mean-value image bound |T(x)| <= |M|max |x| has
+    # every row support below Z0's offsets (a float construction; only ok() below decides)
+    from .initial import _jacobian_bound
+    try:
+        Mabs = _jacobian_bound(model, region.X0_reach)
+        G = np.abs(region.D) @ Mabs
+        cons = {"type": "ineq", "fun": lambda y: region.b - G @ np.exp(y), "jac": lambda y: -G * np.exp(y)[None, :]}
+        res = scipy.optimize.minimize(lambda y: -np.sum(y), np.log(np.maximum(shape, 1e-300)) - 3.0,
+                                      jac=lambda y: -np.ones_like(y), constraints=[cons],
+                                      bounds=[(None, float(np.log(v))) for v in np.maximum(shape, 1e-300)],
+                                      method="SLSQP")
+        if res.success and np.all(np.isfinite(res.x)):
+            shape = np.minimum(np.exp(res.x) * 4.0, shape)
+    except (VerifiedRMPCError, ValueError, np.linalg.LinAlgError):
+        pass
     a_lo, a_hi = 0.0, 1.0
     for _ in range(ALPHA_STEPS):
         mid = 0.5 * (a_lo + a_hi)
@@ -444,6 +459,7 @@ def largest_box_inside(model, region, X_spec, budget=64):
     if a_lo == 0.0:
         return None
     a = a_lo * shape
+    shape = np.minimum(-lo_r, hi_r)
     for i in range(len(a)):
         lo_i, hi_i = a[i], shape[i]
         for _ in range(ROW_STEPS):
@@ -566,3 +582,23 @@ def region_initial_feasibility(problem, Z0, plans, P_b, E_tilde, r_bar):
     return "pass", (f"verified plans on boxes around all {len(vertices)} exact vertices of P = {{A z <= P_b}} ⊇ "
                     f"Z0 ⊕ Ẽ_max ⊕ [−r̄, r̄] (smallest slack {worst:.3g}); by convexity every estimate of a start "
                     "in the region has a feasible plan"), None
+
+
+def covers(model, sets, X_spec, x):
+    """Is ``x`` a start the certificate covers?  ``(status, margin, where)`` with status
+    ``"certified start"``, ``"not certified"`` or ``"undecided"``: with a start region, the
+    rigorous :func:`membership` of ``𝒳0``; else ``x ∈ X0`` (the box, exactly).  ``margin`` is the
+    closest row's slack (see :func:`membership`; for the box, the smallest distance to a face)."""
+    x = [float(v) for v in x]
+    if len(x) != model.n:
+        raise VerifiedRMPCError(f"covers: expected a state of {model.n} coordinates, found {len(x)}")
+    Z0 = sets.get("Z0")
+    if Z0 is not None:
+        status, margin, row = membership(model, Z0.A, Z0.b, X_spec, x)
+        return ("certified start" if status == "certified" else status), margin, row
+    X0 = sets.get("X0")
+    if X0 is None or not all(math.isfinite(v) for v in x):
+        return "undecided", float("nan"), None
+    slack = [min(v - float(a), float(b) - v) for v, a, b in zip(x, X0.lower, X0.upper)]
+    i = int(np.argmin(slack))
+    return ("certified start" if slack[i] >= 0 else "not certified"), float(slack[i]), i

@@ -1,9 +1,10 @@
 """Adversarial campaigns: many independent closed-loop runs, summarized into the campaign statistics.
 
 A campaign is ``runs`` closed-loop runs of ``steps`` steps each.  Run ``i`` uses the noise
-strategy ``STRATEGIES[i mod 5]`` (``adversarial`` included) and an initial state of X0 of kind
-``KINDS[i mod 3]`` (a corner, a point on a face, an interior point); since 5 and 3 are coprime,
-every 15 consecutive runs cover every (strategy, kind) pair.  Its seeds come from
+strategy ``STRATEGIES[i mod 5]`` (``adversarial`` included) and an initial state of kind
+``KINDS[i mod 4]`` (a corner of X0, a point on a face, an interior point, a certified start of the
+design's region 𝒳0 — a vertex of Z0 mapped back or a random point of it); since 5 and 4 are
+coprime, every 20 consecutive runs cover every (strategy, kind) pair.  Its seeds come from
 ``np.random.SeedSequence(seed).spawn``: run ``i`` depends only on ``(seed, i)``, not on the
 number of runs, the worker count or the order in which runs finish.
 
@@ -56,7 +57,7 @@ __all__ = [
 ]
 
 #: Kinds of initial states, cycled over the runs (see :func:`~verifiedrmpc.sim.initial_state`).
-KINDS = ("corner", "face", "interior")
+KINDS = ("corner", "face", "interior", "region")
 
 #: The empirical claims a campaign checks, in the order of the certificate.
 CLAIMS = ("lemma3", "nesting", "recursive_feasibility", "constraints", "stability")

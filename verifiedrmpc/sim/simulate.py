@@ -19,8 +19,44 @@ from .plant import TruePlant
 __all__ = ["simulate", "run_closed_loop", "initial_state", "trace_json"]
 
 
+#: attempts of the rejection sampling of a point of the start region
+REGION_SAMPLES = 2000
+
+
+def region_state(design, rng):
+    """A certified start of the design's region ``𝒳0 = {x ∈ X : T(x) ∈ Z0}`` (seeded): half of the
+    time a vertex of Z0 pulled towards 0 by 2⁻¹⁰ and mapped back through T⁻¹ (Newton), else a
+    uniform point of X0_hull kept when the rigorous membership test certifies it; None when the
+    design has no region or no point was certified."""
+    from ..reach.inverse import newton_point
+    from ..rmpc.region import membership
+    Z0, hull = design.sets.get("Z0"), design.sets.get("X0_hull")
+    if Z0 is None or hull is None:
+        return None
+    X = design.plant.sets["X"]
+    lo, hi = np.asarray(hull.lower, dtype=float), np.asarray(hull.upper, dtype=float)
+    vertices = getattr(Z0, "exact_vertices", None)
+    if vertices and rng.random() < 0.5:
+        w = np.array([float(v) for v in vertices[rng.integers(len(vertices))]])
+        for pull in (2.0 ** -10, 2.0 ** -6, 2.0 ** -3):
+            x = newton_point(design.model, (1.0 - pull) * w, 0.5 * (lo + hi))
+            if x is not None and membership(design.model, Z0.A, Z0.b, X, x)[0] == "certified":
+                return np.asarray(x, dtype=float)
+    for _ in range(REGION_SAMPLES):
+        x = lo + (hi - lo) * rng.random(lo.size)
+        if membership(design.model, Z0.A, Z0.b, X, x)[0] == "certified":
+            return x
+    return None
+
+
 def initial_state(design, rng, kind="corner"):
-    """A point of X0: a corner, a point on a face, or an interior point (seeded)."""
+    """A start: a corner of X0, a point on a face, an interior point, or (``"region"``) a certified
+    start of the design's region (:func:`region_state`; an interior point of X0 without one)."""
+    if kind == "region":
+        x = region_state(design, rng)
+        if x is not None:
+            return x
+        kind = "interior"
     X0 = design.sets["X0"]
     lo, hi = np.asarray(X0.lower, dtype=float), np.asarray(X0.upper, dtype=float)
     n = lo.size
