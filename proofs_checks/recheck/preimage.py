@@ -615,6 +615,25 @@ def preimage(ctx):
     return ctx.cache["preimage"]
 
 
+def krawczyk_enclose(kw, Z, target, budget=BUDGET):
+    """``(status, pieces, hull)``: every preimage of the box Z in the Krawczyk object's search box
+    enclosed on pieces of Z, each inside ``target`` (:class:`Krawczyk`; the parts of a piece's
+    box beyond ``target`` proven to map outside the piece)."""
+    hull = [None, None]
+
+    def holds(lo, hi):
+        K = kw.piece(lo, hi)
+        if K is None or not kw.inside(K, lo, hi, target):
+            return None
+        K = ([max(a, b) for a, b in zip(K[0], target[0])], [min(a, b) for a, b in zip(K[1], target[1])])
+        hull[0] = K[0] if hull[0] is None else [min(a, b) for a, b in zip(hull[0], K[0])]
+        hull[1] = K[1] if hull[1] is None else [max(a, b) for a, b in zip(hull[1], K[1])]
+        return True
+
+    status, pieces, _ = bisect_until(Z[0], Z[1], holds, budget)
+    return status, pieces, hull
+
+
 def _krawczyk_preimage(ctx, Z, X):
     """Ω' for a T without a closed-form inverse: the hull of Krawczyk enclosures on pieces of Z,
     each inside the injectivity box (so the preimages found are the only ones there)."""
@@ -628,18 +647,7 @@ def _krawczyk_preimage(ctx, Z, X):
     for target, name in ((stated, "= the certificate's Ω"), (X, "the hull of the preimage boxes")):
         if target is None:
             continue
-        hull = [None, None]
-
-        def holds(lo, hi, target=target, hull=hull):
-            K = kw.piece(lo, hi)
-            if K is None or not kw.inside(K, lo, hi, target):
-                return None
-            K = ([max(a, b) for a, b in zip(K[0], target[0])], [min(a, b) for a, b in zip(K[1], target[1])])
-            hull[0] = K[0] if hull[0] is None else [min(a, b) for a, b in zip(hull[0], K[0])]
-            hull[1] = K[1] if hull[1] is None else [max(a, b) for a, b in zip(hull[1], K[1])]
-            return True
-
-        status, pieces, _ = bisect_until(Z[0], Z[1], holds, BUDGET)
+        status, pieces, hull = krawczyk_enclose(kw, Z, target)
         if status == "proven":
             omega = stated if target is stated else (hull[0], hull[1])
             if box_inside(omega, X):

@@ -123,7 +123,7 @@ def _stored_vertices(rows, key):
 
 def region_x0(ctx, X0):
     """The region's part of ``x0_sound`` (module docstring): ``(status, detail)``."""
-    from .preimage import enclose_inverse, injective, t_inverse
+    from .preimage import Krawczyk, enclose_inverse, injective, injectivity_box, krawczyk_enclose, t_inverse
     Z0 = ctx.sets["Z0"]
     H, h = mat(Z0["A"]), vec(Z0["b"])
     try:
@@ -167,12 +167,13 @@ def region_x0(ctx, X0):
     if injective(ctx)[0] != "proven":
         return NOT, "T is not proven injective on a box containing X: the region's preimage is not decided"
     got = t_inverse(ctx)
-    if got is None:
-        return NOT, "no closed-form T^-1: X0_reach ⊇ {x ∈ X : T(x) ∈ Z0} is not re-checked yet"
-    inv, zs = got
     hull = ([min(w[i] for w in verts) for i in range(ctx.n)], [max(w[i] for w in verts) for i in range(ctx.n)])
-    st, inv_pieces, _ = enclose_inverse(inv, zs, [Enclosure([e], zs) for e in inv], hull, (vec(reach[0]),
-                                                                                            vec(reach[1])), BUDGET)
+    target = (vec(reach[0]), vec(reach[1]))
+    if got is None:                     # no closed form: Krawczyk's test in the injectivity box
+        st, inv_pieces, _ = krawczyk_enclose(Krawczyk(ctx, injectivity_box(ctx)), hull, target)
+    else:
+        inv, zs = got
+        st, inv_pieces, _ = enclose_inverse(inv, zs, [Enclosure([e], zs) for e in inv], hull, target, BUDGET)
     if st != "proven":
         return NOT, f"T^-1 of Z0's box hull not proven inside X0_reach within {BUDGET} pieces"
     return CONFIRMED, (f"Z0's {len(verts)} vertices are exactly the vertex set of its rows (a rational walk of its "
