@@ -80,14 +80,15 @@ def no_workers_left():
 
 # ----------------------------------------------------------------------------- planning
 def test_plan_is_deterministic_and_covers_every_strategy_and_kind():
-    plan = plan_runs(15, 4, 11)
-    assert plan == plan_runs(15, 4, 11)
+    runs = len(STRATEGIES) * len(KINDS)          # coprime counts: every pair within these runs
+    plan = plan_runs(runs, 4, 11)
+    assert plan == plan_runs(runs, 4, 11)
     assert {(s.strategy, s.x0_kind) for s in plan} == {(a, b) for a in STRATEGIES for b in KINDS}
-    assert [s.index for s in plan] == list(range(15)) and all(s.steps == 4 for s in plan)
+    assert [s.index for s in plan] == list(range(runs)) and all(s.steps == 4 for s in plan)
     # run i depends on (seed, i) only: a shorter campaign repeats the first runs of a longer one
     assert plan_runs(4, 4, 11) == plan[:4]
     seeds = [(s.seed, s.x0_seed) for s in plan]
-    assert len(set(seeds)) == 15
+    assert len(set(seeds)) == runs
     assert seeds != [(s.seed, s.x0_seed) for s in plan_runs(15, 4, 12)]
     assert json.loads(json.dumps(plan[3].to_json())) == plan[3].to_json()
 
