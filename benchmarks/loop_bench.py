@@ -264,10 +264,11 @@ def bench_design(quick=False):
                                                          f"({d.status}); {stages}; goal <= 10 s")}
 
 
-def _design_passes(plant):
-    """The offline design and every rigorous claim the design stage can check: ``(ok, why, design)``."""
+def _design_passes(plant, z_candidates=None):
+    """The offline design (``z_candidates`` as in :func:`design`) and every rigorous claim the
+    design stage can check: ``(ok, why, design)``."""
     from proofs_checks import RIGOROUS, Context, run_claims
-    d = design(plant)
+    d = design(plant, z_candidates=z_candidates)
     if not d.ok:
         return False, d.reasons[0] if d.reasons else "refused", d
     ctx = Context(plant=plant, lin=d.lin, design=d, model=d.model, backend="fast")
@@ -280,16 +281,21 @@ def _design_passes(plant):
 
 def _envelope(name, quick):
     """Largest uniform E (bisection on [0, 1] deg) for which the design of ``name`` (its tau, N,
-    Q, R, K; Z searched) passes every rigorous claim of the design stage."""
+    Q, R, K; Z searched, seeded with the file's Z and the last Z the bracket certified) passes
+    every rigorous claim of the design stage."""
+    from verifiedrmpc.rmpc.zsearch import seed_half_widths
     lo, hi = 0.0, 1.0
-    ok_hi, _, _ = _design_passes(manipulator_variant(E_deg=hi, name=name, search_z=True))
+    ok_hi, _, _ = _design_passes(manipulator_variant(E_deg=hi, name=name), z_candidates=[])
     if ok_hi:
         return hi, "passes at 1 deg (the top of the bracket)"
-    log = []
+    log, last = [], []
     for _ in range(4 if quick else 6):
         mid = 0.5 * (lo + hi)
-        ok, why, _ = _design_passes(manipulator_variant(E_deg=mid, name=name, search_z=True))
+        ok, why, d = _design_passes(manipulator_variant(E_deg=mid, name=name), z_candidates=last)
         log.append(f"{mid:.4g}: {'pass' if ok else 'refused (' + why[:60] + ')'}")
+        if ok:
+            Z = d.sets["Z"]
+            last = [(f"certified at {mid:.4g} deg", seed_half_widths(Z.lower, Z.upper))]
         lo, hi = (mid, hi) if ok else (lo, mid)
     return lo, f"bracket [{lo:.4g}, {hi:.4g}] deg; " + "; ".join(log)
 
@@ -298,7 +304,8 @@ def bench_envelope(quick=False):
     """certified_E_max_deg(_tube, _paper): the certifiable envelope of each scheme's manipulator."""
     e_t, note_t = _envelope("manipulator", quick)
     e_p, note_p = _envelope("manipulator-paper-scheme", quick)
-    common = ("largest uniform E (bisection, the plant file's tau, N, Q, R, K, Z searched) for which the design "
+    common = ("largest uniform E (bisection, the plant file's tau, N, Q, R, K; Z searched, seeded with the file's Z "
+              "and the last certified Z) for which the design "
               "passes every rigorous claim of the design stage; ")
     return {"certified_E_max_deg": metric(e_t, "deg", notes="= certified_E_max_deg_tube (the default plant)"),
             "certified_E_max_deg_tube": metric(e_t, "deg", notes="manipulator (tube scheme): " + common + note_t

@@ -7,7 +7,8 @@
 2. ``injectivity`` — a box ``B ⊇ X ⊕ E`` on which ``T`` is certified injective (regular interval
    Jacobian);
 3. ``regions`` — ``Z`` from the plant file (verified: ``T⁻¹(Z) ⊆ X``, a refusal names the
-   coordinate and a witness) or computed (:mod:`.zsearch`); ``Ω = T⁻¹(Z)`` (its box hull);
+   coordinate and a witness) or computed (:mod:`.zsearch`; with ``design(..., z_candidates=...)``
+   searched from seeds, the file's Z among them); ``Ω = T⁻¹(Z)`` (its box hull);
 4. ``w_audit`` — the W audit over Ω (``W_sound``, the intersample tube), the configured ``W``
    checked against ``W_sound`` or ``W = W_sound`` (``"auto"``); injectivity on the final box
    ``hull(X ⊕ E, tube)``; the intersample claim;
@@ -58,7 +59,7 @@ from .tolerances import (AUDIT_BUDGET, AUDIT_GRID, AUDIT_TIME_PIECES, EPS_REL, M
                          V_INNER_BUDGET)
 from .tube import (build_tube_set, closed_loop_enclosure, tube_disturbance, tube_terminal_set, tube_tightening,
                    verify_tube_terminal)
-from .zsearch import ZSearch, box_lists, choose_z
+from .zsearch import ZSearch, box_lists, choose_z, seed_half_widths
 
 __all__ = ["Design", "design", "margin_table", "terminal_tail", "DESIGN_SET_KEYS", "DesignState", "Blocked",
            "STAGES", "base_state", "with_gain", "screen_candidate", "run_stages"]
@@ -143,6 +144,7 @@ class DesignState:
     backend: str
     say: object
     z_override: object = None
+    z_candidates: object = None
     screen: bool = False
     checks: dict = field(default_factory=dict)
     reasons: list = field(default_factory=list)
@@ -252,7 +254,11 @@ def stage_injectivity(s):
     s.say("injectivity of T")
     model = s.model
     X_box = box_lists(s.sets["X"])
-    s.delta = displacement_bound(model, *X_box)
+    try:
+        s.delta = displacement_bound(model, *X_box)
+    except VerifiedRMPCError as exc:
+        s.delta = None
+        s.info["displacement_on_X"] = f"{type(exc).__name__}: {' '.join(str(exc).split())[:300]}"
     s.search_box = box_add(*X_box, model.E_lo, model.E_hi)
     box = (np.array(s.search_box[0]), np.array(s.search_box[1]))
     s.inj = jacobian_regularity(s.lin, box, backend=s.backend)
@@ -282,14 +288,22 @@ def stage_regions(s):
     if s.z_override is not None:
         Z = ([-float(v) for v in s.z_override], [float(v) for v in s.z_override])
         s.info["z_source"] = "argument"
-    elif "Z" in plant.sets:
+    elif "Z" in plant.sets and s.z_candidates is None:
         Z = set_box(plant.sets["Z"], "sets.Z")
         s.info["z_source"] = "plant file"
     else:
+        # the search, seeded with the plant file's Z (when given) and the caller's candidates:
+        # it returns none that scores below a seed
+        seeds = []
+        if "Z" in plant.sets:
+            seeds.append(("plant file", seed_half_widths(*set_box(plant.sets["Z"], "sets.Z"))))
+        for i, c in enumerate(s.z_candidates or ()):
+            seeds.append(c if isinstance(c, tuple) and len(c) == 2 and isinstance(c[0], str)
+                         else (f"z_candidates[{i}]", c))
         s.say("choosing Z")
-        a, zinfo = choose_z(search, a_full)
+        a, zinfo = choose_z(search, a_full, seeds=seeds)
         s.info["z_search"] = zinfo
-        s.info["z_source"] = "computed"
+        s.info["z_source"] = "computed" + (" (seeded)" if seeds else "")
         if a is None:
             s.timing["z_choice_s"] = time.perf_counter() - t0
             raise Blocked(zinfo["reason"])
@@ -627,7 +641,7 @@ def run_stages(state, stages, t_start):
     return state.design(t_start)
 
 
-def design(plant, backend="fast", progress=None, z=None):
+def design(plant, backend="fast", progress=None, z=None, z_candidates=None):
     """The offline design of Algorithm 1 for ``plant`` (module docstring); a :class:`Design`.
 
     Parameters
@@ -639,7 +653,17 @@ def design(plant, backend="fast", progress=None, z=None):
         Called with a short text before each stage.
     z : sequence of float, optional
         Half-widths of a symmetric Z to use instead of the plant's Z or the search.
+    z_candidates : sequence, optional
+        Seeds of the Z search: each the half-widths of a symmetric Z (or a ``(label,
+        half-widths)`` pair).  When given (even empty), Z is searched although the plant file
+        gives one, and the file's Z (the largest symmetric box inside it) is a seed too; the
+        search scores the seeds alongside its own candidates and returns none that scores below
+        a seed (:func:`.zsearch.choose_z`).  ``info["z_search"]["seeds"]`` lists them with their
+        scores.  The Z returned is verified as any other.
     """
+    if z is not None and z_candidates is not None:
+        raise ValueError("design: give either z (a fixed Z) or z_candidates (seeds of the Z search), not both")
     t_start = time.perf_counter()
-    state = DesignState(plant=plant, backend=backend, say=progress or (lambda text: None), z_override=z)
+    state = DesignState(plant=plant, backend=backend, say=progress or (lambda text: None), z_override=z,
+                        z_candidates=None if z_candidates is None else list(z_candidates))
     return run_stages(state, STAGES[plant.scheme], t_start)

@@ -18,7 +18,8 @@ sampled-data mismatch) against the horizon time ``N τ``.
    then a coordinate search on ``q``.
 3. The best few screened candidates over all configurations
    (:data:`~.tolerances.TUNE_FINALISTS`) get the full rigorous design (:func:`.offline.design`),
-   with its own search for Z.  The result is the certified design with the largest X0, else the
+   with its own search for Z (seeded with the Z of the best finalist so far: a later finalist's
+   search scores that Z too).  The result is the certified design with the largest X0, else the
    refused one with the best margin table, and what blocks it (:func:`blocking_rows`).
 
 Every figure the output reports comes from the rigorous design; ``time_s`` and a time budget
@@ -251,7 +252,7 @@ def tune(plant, candidates=32, seed=0, progress=None, budget_s=None, finalists=T
             continue
         tried.add((q, cfg.label))
         say(f"tune: rigorous design, {cfg.label}, log10 Q = {[round(float(v), 3) for v in q]}")
-        d = design(_with_controller(cfg.plant, q, K))
+        d = design(_with_controller(cfg.plant, q, K), z_candidates=_previous_z(plant, out))
         status, reasons = d.status, list(d.reasons)
         if d.ok and confirm is not None:
             say(f"tune: the certificate's rigorous claims, {cfg.label}")
@@ -279,6 +280,16 @@ def tune(plant, candidates=32, seed=0, progress=None, budget_s=None, finalists=T
     out["configurations"] = summary
     out["time_s"] = time.perf_counter() - t_start
     return out
+
+
+def _previous_z(plant, out):
+    """Seeds of a finalist's Z search: the Z of the best design so far (``None``, the design's
+    own choice, when the plant file gives Z — it is then used as given — or no design ran yet)."""
+    if "Z" in plant.sets or out is None or out["design"].sets.get("Z") is None:
+        return None
+    from .zsearch import seed_half_widths
+    Z = out["design"].sets["Z"]
+    return [("previous finalist", seed_half_widths(Z.lower, Z.upper))]
 
 
 def _x0_score(plant, X0):
