@@ -116,3 +116,15 @@ def test_a_finalist_whose_claims_do_not_pass_is_refused_with_their_reasons():
     assert seen == [True]
     assert r["status"] == "refused" and not np.isfinite(r["score"])
     assert any(reason.startswith("claim v_inner_sound inconclusive") for reason in r["reasons"])
+
+
+def test_a_finalists_z_search_is_seeded_with_the_best_design_so_far():
+    """The second finalist's design scores the first one's Z as a seed (unless the plant file
+    gives Z, which every finalist then uses as given)."""
+    from verifiedrmpc.rmpc.tune import _previous_z
+    from verifiedrmpc.sets import Box
+    p = vr.load_plant("example2d")
+    first = {"design": SimpleNamespace(sets={"Z": Box([-0.5, -0.25], [0.5, 0.25])})}
+    assert _previous_z(p, None) is None
+    assert _previous_z(p, first) == [("previous finalist", [0.5, 0.25])]
+    assert _previous_z(vr.load_plant("coupled-oscillators"), first) is None      # its file gives Z
