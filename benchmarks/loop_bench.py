@@ -26,7 +26,8 @@ from verifiedrmpc.reach.integrate import step_lists
 from verifiedrmpc.rmpc import Controller, design
 from verifiedrmpc.sim import run_closed_loop
 
-__all__ = ["bench_online", "bench_reach", "bench_design", "bench_envelope", "bench_region", "bench_certify", "metric"]
+__all__ = ["bench_online", "bench_reach", "bench_design", "bench_envelope", "bench_region", "bench_regions",
+           "bench_certify", "metric"]
 
 
 def metric(value, unit, baseline=None, ratio=None, notes=""):
@@ -326,6 +327,82 @@ def bench_region(quick=False):
         out[key] = metric(g, "", notes=f"{name} at E = 0.2 deg, Z searched: X0 half-widths {half} against the paper's "
                                        f"(0.4655, 0.4655, 2.7598, 2.793); {'certified' if ok else 'refused: ' + why}; "
                                        f"{goal}")
+    return out
+
+
+def region_g(d, samples, seed=0):
+    """``(g, lo, hi, volume)``: the n-th root of vol(𝒳0) over the printed X0 box's volume, vol(𝒳0)
+    by Monte Carlo over X0_hull with the rigorous membership test (``Design.covers``; undecided
+    points count as outside), with a 95 % (Wilson) interval; zeros without a region."""
+    hull = d.sets.get("X0_hull") if d.ok else None
+    if hull is None or d.sets.get("Z0") is None:
+        return 0.0, 0.0, 0.0, 0.0
+    rng = np.random.default_rng(seed)
+    lo, hi = np.asarray(hull.lower, dtype=float), np.asarray(hull.upper, dtype=float)
+    hits = sum(d.covers(lo + (hi - lo) * rng.random(lo.size))[0] == "certified start" for _ in range(samples))
+    p = hits / samples
+    z = 1.96
+    centre = (p + z * z / (2 * samples)) / (1 + z * z / samples)
+    half = z * np.sqrt(p * (1 - p) / samples + z * z / (4 * samples * samples)) / (1 + z * z / samples)
+    box = float(np.prod(hi - lo))
+    printed = float(np.prod(2 * PAPER_X0))
+    n = lo.size
+    g = lambda q: (max(q, 0.0) * box / printed) ** (1.0 / n)  # noqa: E731
+    return g(p), g(centre - half), g(centre + half), p * box
+
+
+def feasible_start_volume(d, samples, seed=1):
+    """A float estimate of vol{x₀ : T(x₀ + e) ∈ F for every vertex e of E} (F the feasible set of
+    the design's most constrained k = 0 QP, its own initial input boxes), by Monte Carlo over the
+    hull of Ω: the set the region is measured against (region_over_F)."""
+    import itertools
+    from verifiedrmpc.rmpc.initial import initial_problem
+    c, s = d.controller, d.sets
+    Zl = (list(s["Z"].lower), list(s["Z"].upper))
+    Vl = (list(s["V_inner_global"].lower), list(s["V_inner_global"].upper))
+    boxes = (c.get("initial_input_boxes") or {}).get("boxes") or None
+    Vs = None if not boxes else [(list(a), list(b)) for a, b in boxes]
+    prob = initial_problem("tube", d.data, c, d.glob, Zl, Vl, s["P_f"], Vs, g_S=c["tube"]["g_S"], tV=c["tube"]["tV"])
+    om = s["Omega"]
+    lo, hi = np.asarray(om.lower, dtype=float), np.asarray(om.upper, dtype=float)
+    E = np.array(list(itertools.product(*zip(d.model.E_lo, d.model.E_hi))))
+    rng = np.random.default_rng(seed)
+    hits = 0
+    for _ in range(samples):
+        x = lo + (hi - lo) * rng.random(lo.size)
+        ok = True
+        for e in ([np.zeros(lo.size)] + list(E)):
+            zlo, zhi = d.model.T.natural(list(x + e), list(x + e))
+            if prob.plan_at(0.5 * (np.asarray(zlo) + np.asarray(zhi))) is None:
+                ok = False
+                break
+        hits += ok
+    return hits / samples * float(np.prod(hi - lo))
+
+
+def bench_regions(quick=False):
+    """certified_region_g (the default plant at its E), certified_region_g_E02 (E = 0.2 deg, Z
+    searched), region_over_F (the default plant's region over the float estimate of the starts
+    whose every estimate has a feasible k = 0 QP)."""
+    samples = 1500 if quick else 6000
+    out = {}
+    d = design(manipulator_variant())
+    g, glo, ghi, vol = region_g(d, samples)
+    out["certified_region_g"] = metric(g, "", notes=f"default plant at its E: vol(𝒳0) by Monte Carlo over X0_hull "
+                                                     f"({samples} samples, rigorous membership), 95 % interval "
+                                                     f"[{glo:.4f}, {ghi:.4f}] of g; box X0 g {x0_g(d):.4f}; goal >= 0.13 "
+                                                     "at E = 1 deg (aim 0.2)")
+    fvol = feasible_start_volume(d, 600 if quick else 3000)
+    ratio = vol / fvol if fvol > 0 else 0.0
+    out["region_over_F"] = metric(ratio, "", notes=f"vol 𝒳0 {vol:.4g} over the float estimate {fvol:.4g} of "
+                                                   "vol{x0 : T(x0 + e) ∈ F at e = 0 and every vertex of E} (Monte Carlo "
+                                                   "over hull Ω, the design's own k = 0 QP); goal >= 0.7")
+    # Z searched, the file's Z one of the seeds (the search never returns less than a seed)
+    ok, why, d2 = _design_passes(manipulator_variant(E_deg=0.2), z_candidates=[])
+    g2, lo2, hi2, _ = region_g(d2, samples) if ok else (0.0, 0.0, 0.0, 0.0)
+    out["certified_region_g_E02"] = metric(g2, "", notes=f"E = 0.2 deg, Z searched: 95 % interval [{lo2:.4f}, {hi2:.4f}]"
+                                                         f"; {'certified' if ok else 'refused: ' + why}; goal >= 0.25 "
+                                                         "(aim 0.35)")
     return out
 
 

@@ -32,7 +32,8 @@ ALL_KEYS = [
     "offline_design_s", "campaign_steps_per_s", "certify_default_s", "reach_overestimation",
     "e_tilde_overestimation", "w_sound_overestimation", "w_sound_manipulator", "certified_E_max_deg",
     "certified_E_max_deg_tube", "certified_E_max_deg_paper", "certified_x0_g", "certified_x0_g_paper",
-    "online_step_ms_tube", "online_step_ms_paper", "recheck_s",
+    "online_step_ms_tube", "online_step_ms_paper", "recheck_s", "certified_region_g", "certified_region_g_E02",
+    "region_over_F",
 ]
 
 
@@ -191,6 +192,7 @@ def _groups():
         one("campaign_steps_per_s", campaign_bench.bench_campaign),
         (("certified_E_max_deg", "certified_E_max_deg_tube", "certified_E_max_deg_paper"), loop_bench.bench_envelope),
         (("certified_x0_g", "certified_x0_g_paper"), loop_bench.bench_region),
+        (("certified_region_g", "region_over_F", "certified_region_g_E02"), loop_bench.bench_regions),
         (("certify_default_s", "recheck_s"), loop_bench.bench_certify),
     ]
 
