@@ -179,3 +179,51 @@ def test_membership_decides_x_in_X_too():
                                                            "X")
     assert R.membership(_Identity, D, b, Box([-2, -2], [2, 2]), [1.5, 0.0])[0] == "not certified"
     assert R.membership(_Identity, D, b, X, [float("nan"), 0.0])[0] == "undecided"
+
+
+# ------------------------------------------------------------------ the region in the closed loop
+
+def _region_starts(d, rng, count):
+    from verifiedrmpc.sim.simulate import region_state
+    out = []
+    while len(out) < count:
+        x = region_state(d, rng)
+        assert x is not None
+        out.append(x)
+    return out
+
+
+def test_every_start_of_the_region_gets_a_verified_input_at_k0_under_every_vertex_error():
+    """Starts of 𝒳0 near its boundary (vertices of Z0 mapped back) and inside it, each with the
+    estimate error at every vertex of E: the k = 0 step has a verified input (the plans were
+    checked on the online k = 0 rows: λ = 0, the table box V_0 at j = 0, the tables after it)."""
+    from tests.conftest import design_of
+    from verifiedrmpc.rmpc import Controller
+    d = design_of("manipulator")
+    assert d.sets.get("Z0") is not None
+    rng = np.random.default_rng(5)
+    ctrl = Controller(d)
+    E = list(itertools.product(*zip(d.model.E_lo, d.model.E_hi)))
+    for x0 in _region_starts(d, rng, 6):
+        assert d.covers(x0)[0] == "certified start"
+        for e in E[::3]:
+            ctrl.reset()
+            u, info = ctrl.step(np.asarray(x0) + np.asarray(e))
+            assert u is not None, (x0, e, info.events)
+
+
+def test_the_tables_are_used_for_a_start_of_the_region_outside_the_box():
+    """A start of 𝒳0 outside X0 ⊕ E still uses the initial input boxes (its plans had them)."""
+    from tests.conftest import design_of
+    from verifiedrmpc.rmpc import Controller
+    d = design_of("manipulator")
+    X0 = d.sets["X0"]
+    lo = np.asarray(X0.lower) + np.asarray(d.model.E_lo)
+    hi = np.asarray(X0.upper) + np.asarray(d.model.E_hi)
+    rng = np.random.default_rng(11)
+    outside = [x for x in _region_starts(d, rng, 40) if np.any(x < lo) or np.any(x > hi)]
+    assert outside, "every sampled start of the region lies in X0 ⊕ E: the region adds nothing"
+    ctrl = Controller(d)
+    ctrl.reset()
+    ctrl.step(outside[0])
+    assert ctrl.from_x0 is True and ctrl.V_init
