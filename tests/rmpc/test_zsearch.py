@@ -13,6 +13,7 @@ from verifiedrmpc.errors import DomainError
 from verifiedrmpc.plant import plant_from_text
 from verifiedrmpc.rmpc import offline, zsearch
 from verifiedrmpc.rmpc.zsearch import ZSearch, choose_z
+from verifiedrmpc.sets import Box
 
 #: A Z of example2d that its screening design scores above both of the search's own starts
 #: (found by the full search: about -1.216 against -1.285 for the largest uniform box).
@@ -179,3 +180,44 @@ def test_a_two_tank_plant_with_sqrt_reaches_the_search():
 def test_seed_half_widths_is_the_largest_symmetric_box_inside():
     from verifiedrmpc.rmpc.zsearch import seed_half_widths
     assert seed_half_widths([-1.0, -0.5], [2.0, 0.25]) == [1.0, 0.25]
+
+
+class _Stub:
+    """A design as best_region reads it: status, info (region_volume_z, z_search) and sets["Z"]."""
+
+    def __init__(self, half, volume, ok=True, zinfo=None):
+        self.status = "ok" if ok else "refused"
+        self.ok = ok
+        self.sets = {"Z": Box([-v for v in half], list(half))}
+        self.info = {"region_volume_z": volume}
+        if zinfo is not None:
+            self.info["z_search"] = zinfo
+
+
+class _Plant:
+    scheme = "tube"
+    sets = {}
+
+
+def test_best_region_returns_the_seed_with_the_larger_certified_region():
+    """A wider seed with a smaller screened box but a larger region wins; a refused seed with a
+    large recorded volume never does; ties keep the searched design."""
+    seeds = [{"source": "plant file", "half_widths": [0.3, 0.3], "score": -1.5},
+             {"source": "z_candidates[0]", "half_widths": [0.4, 0.4], "score": -1.2},
+             {"source": "z_candidates[1]", "half_widths": [0.5, 0.5], "score": -np.inf}]
+    searched = _Stub([0.2, 0.2], 1.0, zinfo={"seeds": seeds})
+    designs = {(0.3, 0.3): _Stub([0.3, 0.3], 2.0), (0.4, 0.4): _Stub([0.4, 0.4], 9.0, ok=False)}
+    asked = []
+
+    def redesign(half):
+        asked.append(tuple(half))
+        return designs[tuple(half)]
+    got = zsearch.best_region(searched, _Plant(), redesign)
+    assert got is designs[(0.3, 0.3)]
+    assert asked == [(0.4, 0.4), (0.3, 0.3)]                 # best screened first; -inf never designed
+    assert got.info["z_search"]["region_choice"] == "plant file"
+    assert [t["volume_z"] for t in got.info["z_search"]["region_comparison"]] == [1.0, -1.0, 2.0]
+    tie = {(0.3, 0.3): _Stub([0.3, 0.3], 1.0), (0.4, 0.4): _Stub([0.4, 0.4], 1.0)}
+    assert zsearch.best_region(searched, _Plant(), lambda h: tie[tuple(h)]) is searched
+    paper = type("P", (), {"scheme": "paper", "sets": {}})()
+    assert zsearch.best_region(searched, paper, redesign) is searched

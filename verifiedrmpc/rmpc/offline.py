@@ -60,7 +60,7 @@ from .tolerances import (AUDIT_BUDGET, AUDIT_GRID, AUDIT_TIME_PIECES, EPS_REL, M
                          V_INNER_BUDGET)
 from .tube import (build_tube_set, closed_loop_enclosure, tube_disturbance, tube_terminal_set, tube_tightening,
                    verify_tube_terminal)
-from .zsearch import ZSearch, box_lists, choose_z, seed_half_widths
+from .zsearch import ZSearch, best_region, box_lists, choose_z, seed_half_widths
 
 __all__ = ["Design", "design", "margin_table", "terminal_tail", "DESIGN_SET_KEYS", "DesignState", "Blocked",
            "STAGES", "base_state", "with_gain", "screen_candidate", "run_stages"]
@@ -670,11 +670,14 @@ def design(plant, backend="fast", progress=None, z=None, z_candidates=None):
         gives one, and the file's Z (the largest symmetric box inside it) is a seed too; the
         search scores the seeds alongside its own candidates and returns none that scores below
         a seed (:func:`.zsearch.choose_z`).  ``info["z_search"]["seeds"]`` lists them with their
-        scores.  The Z returned is verified as any other.
+        scores.  Under the tube scheme the best seeds are then designed too and the design with
+        the largest certified region is returned (:func:`.zsearch.best_region`).  The Z returned is verified as any other.
     """
     if z is not None and z_candidates is not None:
         raise ValueError("design: give either z (a fixed Z) or z_candidates (seeds of the Z search), not both")
     t_start = time.perf_counter()
     state = DesignState(plant=plant, backend=backend, say=progress or (lambda text: None), z_override=z,
                         z_candidates=None if z_candidates is None else list(z_candidates))
-    return run_stages(state, STAGES[plant.scheme], t_start)
+    d = run_stages(state, STAGES[plant.scheme], t_start)
+    return best_region(d, plant, lambda half: design(plant, backend=backend, progress=progress, z=half))
+

@@ -32,7 +32,8 @@ from ..reach.boxes import box_add
 from .regions import displacement_bound, set_contains_box, verify_z, violation_text
 from .tolerances import SCALE_BISECTIONS, SEARCH_IMPROVEMENT, Z_SEARCH_EVALUATIONS, Z_SEARCH_STEPS, Z_VERIFY_TOL
 
-__all__ = ["ZSearch", "largest_uniform", "choose_z", "box_lists", "seed_half_widths", "X0_OBJECTIVE"]
+__all__ = ["ZSearch", "largest_uniform", "choose_z", "box_lists", "seed_half_widths", "best_region", "X0_OBJECTIVE",
+           "REGION_FINALISTS"]
 
 #: What the design's score function measures (recorded in the search info).
 X0_OBJECTIVE = "log geometric mean of X0 / X half-widths (screening design)"
@@ -263,3 +264,46 @@ def choose_z(search, a_full, progress=None, seeds=()):
         # the design still runs on the best candidate, so that its refusal shows why
         info["note"] = "no candidate Z gave a screening design with a finite score and the minimum slack"
     return current, info
+
+
+#: seeds the search's choice is compared with by the certified region (each costs one design)
+REGION_FINALISTS = 2
+
+
+def best_region(d, plant, redesign):
+    """The searched design against the designs of its best seeds, by the certified region.
+
+    The Z search screens candidates by the box X0 their float screening admits
+    (:func:`.offline.screen_candidate`); under the tube scheme the certificate's start is the region
+    ``{x ∈ X : T(x) ∈ Z0}``, which does not grow with the box (a wider Z can give a smaller box
+    and a larger region).  So when Z was searched, the seeds that screened with a finite score
+    (the plant file's Z, the caller's candidates; at most :data:`REGION_FINALISTS`, best first)
+    are designed too (``redesign(half_widths)``, a full design with that Z), and the design
+    whose certified region has the largest volume of Z0 (in z, from its exact vertices) is
+    returned — a design that passes beats one refused, ties keep the searched one.  Every
+    design compared is a full, verified design: the comparison only chooses.
+    ``info["z_search"]["region_comparison"]`` lists the volumes."""
+    zinfo = d.info.get("z_search")
+    if plant.scheme != "tube" or not isinstance(zinfo, dict) or "X0" in plant.sets:
+        return d
+    chosen = [float(v) for v in d.sets["Z"].upper] if d.sets.get("Z") is not None else None
+    seeds = sorted((s for s in zinfo.get("seeds", ()) if s.get("half_widths") and np.isfinite(s.get("score", -np.inf))
+                    and s["half_widths"] != chosen), key=lambda s: -s["score"])[:REGION_FINALISTS]
+    if not seeds:
+        return d
+
+    def volume(x):
+        return x.info.get("region_volume_z", 0.0) if x.ok else -1.0
+    table = [{"source": "search", "half_widths": chosen, "status": d.status, "volume_z": volume(d)}]
+    best = d
+    for s in seeds:
+        alt = redesign(s["half_widths"])
+        table.append({"source": s["source"], "half_widths": s["half_widths"], "status": alt.status,
+                      "volume_z": volume(alt)})
+        if volume(alt) > volume(best):
+            best = alt
+    choice = table[[t["volume_z"] for t in table].index(volume(best))]["source"]
+    best.info["z_search"] = dict(zinfo, region_comparison=table, region_choice=choice)
+    if best is not d:
+        best.info["z_source"] = f"computed (seeded): the seed '{choice}', by the certified region"
+    return best
