@@ -11,7 +11,8 @@ from verifiedrmpc.reach.model import set_box
 from verifiedrmpc.symbolic import compare_printed
 from verifiedrmpc.symbolic.summary import derivation_json
 
-__all__ = ["derivation_section", "given_sets", "trajectory_section", "input_bounds_section", "units_section"]
+__all__ = ["derivation_section", "given_sets", "regions_section", "region_slices", "region_volume", "trajectory_section",
+           "input_bounds_section", "units_section"]
 
 #: The box of the paper's Fig. 2 (Example 1): X_{k+j|k} = [-pi/4, 0] x [-0.9666, -0.6283].
 PAPER_FIG2_BOX = ([-math.pi / 4, -0.9666], [0.0, -0.6283])
@@ -72,9 +73,126 @@ def units_section(plant, lin):
     return {"states": states, "inputs": inputs, "outputs": outputs, "z": z, "v": v}
 
 
-def regions_section(plant, design):
+#: points per axis of a slice's grid (a uniform part over X's extent and a finer part over the
+#: region's box hull, merged: about ``SLICE_COARSE + SLICE_FINE`` points)
+SLICE_COARSE = 21
+SLICE_FINE = 45
+#: the finer part covers X0_hull widened by this factor (the region's edge shows)
+SLICE_MARGIN = 1.15
+#: the codes of a slice's rows (``regions.slices[i].certified``)
+SLICE_CODES = {"0": "not certified", "1": "certified", "2": "undecided"}
+#: Monte Carlo samples (uniform over X0_hull) of the region's volume, and their seed
+VOLUME_SAMPLES = 4000
+VOLUME_SEED = 0
+#: the normal quantile of the 95 % (Wilson) interval of the volume's fraction
+Z95 = 1.959963984540054
+
+
+def _slice_axis(lo, hi, flo, fhi):
+    """The grid of one axis of a slice: a uniform one over ``[lo, hi]`` (X's extent) merged with a
+    finer one over ``[flo, fhi]`` (the region's box hull, widened); the coarse points inside the fine
+    range are dropped, so the spacing only changes at its ends; the operating point's 0 is a
+    grid point."""
+    if flo is None or not flo < fhi:
+        pts = np.linspace(lo, hi, SLICE_COARSE + SLICE_FINE)
+    else:
+        coarse = np.linspace(lo, hi, SLICE_COARSE)
+        pts = np.concatenate([coarse[(coarse < flo) | (coarse > fhi)], np.linspace(flo, fhi, SLICE_FINE)])
+    if lo <= 0.0 <= hi:
+        pts = np.append(pts, 0.0)
+    return [float(v) for v in np.unique(pts)]
+
+
+def _slice_pairs(n):
+    """The pairs of states the report draws: x1–x2 (and x3–x4 when n >= 4)."""
+    return [p for p in ((0, 1), (2, 3)) if max(p) < n] if n >= 2 else []
+
+
+def region_slices(plant, design, pairs=None):
+    """2-D slices of the certified region 𝒳0 = {x ∈ X : T(x) ∈ Z0} through the operating point
+    (the other coordinates 0): for each pair ``(a, b)`` a grid over X's extent (finer over the
+    region's box hull), each point classified by the rigorous membership test
+    (:func:`verifiedrmpc.rmpc.region.membership`).  ``certified[i][j]`` is the code of the point
+    ``(x[j], y[i])`` (:data:`SLICE_CODES`)."""
+    from verifiedrmpc.rmpc.region import membership
+    Z0 = design.sets.get("Z0")
+    if Z0 is None:
+        return None
+    X = design.sets["X"]
+    hull = design.sets.get("X0_hull")
+    n = design.model.n
+    X_spec = plant.sets["X"]
+    code = {"not certified": "0", "certified": "1", "undecided": "2"}
+    out = []
+    for a, b in (_slice_pairs(n) if pairs is None else pairs):
+        axes = []
+        for i in (a, b):
+            lo, hi = float(X.lower[i]), float(X.upper[i])
+            flo = fhi = None
+            if hull is not None:
+                c = 0.5 * (float(hull.lower[i]) + float(hull.upper[i]))
+                r = 0.5 * SLICE_MARGIN * (float(hull.upper[i]) - float(hull.lower[i]))
+                flo, fhi = max(lo, c - r), min(hi, c + r)
+            axes.append(_slice_axis(lo, hi, flo, fhi))
+        xs, ys = axes
+        rows = []
+        point = [0.0] * n
+        for yv in ys:
+            row = []
+            for xv in xs:
+                point[a], point[b] = xv, yv
+                row.append(code[membership(design.model, Z0.A, Z0.b, X_spec, point)[0]])
+            rows.append("".join(row))
+        out.append({"pair": [a, b], "through": [0.0] * n, "x": xs, "y": ys, "certified": rows})
+    return out
+
+
+def _wilson(k, N, z=Z95):
+    """The Wilson score interval of a binomial fraction ``k / N``."""
+    if N == 0:
+        return 0.0, 1.0
+    p = k / N
+    den = 1.0 + z * z / N
+    mid = (p + z * z / (2 * N)) / den
+    half = z * math.sqrt(p * (1 - p) / N + z * z / (4 * N * N)) / den
+    return max(0.0, mid - half), min(1.0, mid + half)
+
+
+def _box_volume(lo, hi):
+    return float(np.prod(np.asarray(hi, dtype=float) - np.asarray(lo, dtype=float)))
+
+
+def region_volume(plant, design, samples=VOLUME_SAMPLES, seed=VOLUME_SEED):
+    """The volume of 𝒳0 by Monte Carlo: uniform samples of X0_hull (a box containing the region),
+    each classified by the rigorous membership test; an undecided sample counts as outside.
+    ``{"estimate", "interval" (95 %, Wilson), "samples", "certified", "undecided", "seed",
+    "hull_volume"}``, or None without a region."""
+    from verifiedrmpc.rmpc.region import membership
+    Z0, hull = design.sets.get("Z0"), design.sets.get("X0_hull")
+    if Z0 is None or hull is None:
+        return None
+    lo, hi = np.asarray(hull.lower, dtype=float), np.asarray(hull.upper, dtype=float)
+    rng = np.random.default_rng(seed)
+    pts = lo + (hi - lo) * rng.random((samples, len(lo)))
+    X_spec = plant.sets["X"]
+    got = [membership(design.model, Z0.A, Z0.b, X_spec, list(x))[0] for x in pts]
+    k, u = got.count("certified"), got.count("undecided")
+    vh = _box_volume(lo, hi)
+    p_lo, p_hi = _wilson(k, samples)
+    return {"estimate": vh * k / samples, "interval": [vh * p_lo, vh * p_hi], "samples": samples, "certified": k,
+            "undecided": u, "seed": seed, "hull_volume": vh}
+
+
+def regions_section(plant, design, samples=VOLUME_SAMPLES, seed=VOLUME_SEED):
     """The regions for the report's figure: X, the hull of Ω = T⁻¹(Z), the certified X0 and the
-    paper's printed X0 (``[printed] X0`` of the plant file), as float boxes; and Z (z-space)."""
+    paper's printed X0 (``[printed] X0`` of the plant file), as float boxes; and Z (z-space).
+
+    With a start region Z0 (tube scheme) also the region 𝒳0 = {x ∈ X : T(x) ∈ Z0}: ``slices``
+    (:func:`region_slices`, codes in ``slice_codes``), ``region_volume`` (:func:`region_volume`:
+    ``estimate``, 95 % ``interval``, the sample counts) and, when the plant file prints an X0,
+    ``region_g = (vol(𝒳0) / vol(printed X0))^(1/n)`` with ``region_g_interval`` (from the volume's
+    interval) and ``X0_g``, the same ratio of the largest box X0 (the geometric mean of its
+    half-width ratios)."""
     from verifiedrmpc.reach.model import set_box
 
     def box(b):
@@ -86,6 +204,23 @@ def regions_section(plant, design):
     if printed is not None:
         lo, hi = set_box(printed, "printed.X0")
         out["printed_X0"] = {"lower": lo, "upper": hi, "source": plant.printed_source}
+    if s.get("Z0") is None or s.get("X") is None:
+        return out
+    out["X0_hull"] = box(s.get("X0_hull"))
+    out["slices"] = region_slices(plant, design)
+    out["slice_codes"] = dict(SLICE_CODES)
+    vol = region_volume(plant, design, samples=samples, seed=seed)
+    out["region_volume"] = vol
+    if printed is not None and vol is not None:
+        n = len(out["printed_X0"]["lower"])
+        vp = _box_volume(out["printed_X0"]["lower"], out["printed_X0"]["upper"])
+
+        def g(v):
+            return float((v / vp) ** (1.0 / n)) if vp > 0 and v >= 0 else None
+        out["region_g"] = g(vol["estimate"])
+        out["region_g_interval"] = [g(vol["interval"][0]), g(vol["interval"][1])]
+        if out["X0"] is not None:
+            out["X0_g"] = g(_box_volume(out["X0"]["lower"], out["X0"]["upper"]))
     return out
 
 

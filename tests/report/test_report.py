@@ -4,6 +4,7 @@ import json
 import re
 
 import jsonschema
+import numpy as np
 
 from proofs_checks import load_schema
 from verifiedrmpc.report import render_report
@@ -111,3 +112,113 @@ def test_units_section_derives_z_and_v_units_from_the_outputs():
     assert u == {"states": ["m", "m/s"], "inputs": ["N"], "outputs": ["m"], "z": ["m", "m/s"], "v": ["m/s^2"]}
     bare = plant_from_text(VALID_PLANT)
     assert units_section(bare, vr.linearize(bare))["z"] == ["", ""]
+
+
+# ------------------------------------------------------------------ the start region 𝒳0 (tube scheme)
+
+def _synthetic_regions(n=4, printed=True, seed=0):
+    """A regions section of n states with slices of an ellipse-shaped region (codes 0/1/2, a few
+    undecided points on its edge, seeded)."""
+    rng = np.random.default_rng(seed)
+    X = {"lower": [-1.0] * n, "upper": [1.0] * n}
+    out = {"X": X, "Omega": {"lower": [-0.6] * n, "upper": [0.6] * n}, "X0": {"lower": [-0.1] * n, "upper": [0.1] * n},
+           "Z": {"lower": [-0.6] * n, "upper": [0.6] * n}, "states": [f"x{i + 1}" for i in range(n)],
+           "printed_X0": {"lower": [-0.5] * n, "upper": [0.5] * n, "source": "a paper"} if printed else None,
+           "X0_hull": {"lower": [-0.4] * n, "upper": [0.4] * n}, "slice_codes": {"0": "not certified", "1": "certified",
+                                                                                 "2": "undecided"},
+           "slices": [], "region_volume": {"estimate": 0.01, "interval": [0.009, 0.011], "samples": 4000,
+                                           "certified": 400, "undecided": 0, "seed": 0, "hull_volume": 0.1}}
+    g = (0.01 / 1.0 ** n) ** (1 / n)
+    if printed:
+        out.update(region_g=g, region_g_interval=[(0.009) ** (1 / n), (0.011) ** (1 / n)], X0_g=0.2)
+    grid = np.linspace(-1.0, 1.0, 41)
+    for a, b in [(0, 1), (2, 3)][: 1 if n < 4 else 2]:
+        rows = []
+        for yv in grid:
+            row = ""
+            for xv in grid:
+                r = (xv / 0.35) ** 2 + (yv / 0.2) ** 2
+                row += "1" if r < 0.9 else ("2" if r < 1.1 and rng.random() < 0.5 else "0")
+            rows.append(row)
+        out["slices"].append({"pair": [a, b], "through": [0.0] * n, "x": grid.tolist(), "y": grid.tolist(),
+                              "certified": rows})
+    return out
+
+
+def _titles(monkeypatch):
+    from verifiedrmpc.report import figures
+    titles = []
+    real = figures.svg_of
+
+    def capture(fig):
+        titles.extend(ax.get_title() for ax in fig.axes)
+        return real(fig)
+    monkeypatch.setattr(figures, "svg_of", capture)
+    return titles
+
+
+def test_fig_regions_fills_the_slices_of_the_start_region(monkeypatch):
+    from verifiedrmpc.report import figures
+    titles = _titles(monkeypatch)
+    svg = figures.fig_regions(_synthetic_regions(4), units={"states": ["rad", "rad", "rad/s", "rad/s"]})
+    assert svg.startswith("<svg")
+    assert 'id="certified-region-x1-x2"' in svg and 'id="certified-region-x3-x4"' in svg
+    assert titles == ["x1–x2 slice through the operating point (x3 = x4 = 0)",
+                      "x3–x4 slice through the operating point (x1 = x2 = 0)"]
+    old = _synthetic_regions(4)
+    for key in ("slices", "slice_codes", "X0_hull", "region_volume", "region_g", "region_g_interval", "X0_g"):
+        old.pop(key)
+    svg = figures.fig_regions(old)                             # a certificate without Z0: boxes only
+    assert "certified-region" not in svg and titles[-2:] == ["x1–x2 projection", "x3–x4 projection"]
+
+
+def test_fig_regions_of_a_small_plant_draws_its_region(monkeypatch):
+    from proofs_checks.evidence import regions_section
+    from verifiedrmpc.report import figures
+    from ..conftest import design_of
+    d = design_of("example2d")
+    regions = regions_section(d.plant, d, samples=200)
+    titles = _titles(monkeypatch)
+    svg = figures.fig_regions(regions)
+    assert 'id="certified-region-x1-x2"' in svg
+    assert titles == ["x1–x2: the region itself (two states, no slice)"]
+
+
+def test_the_regions_heading_names_the_paper_only_with_a_printed_x0():
+    from verifiedrmpc.report.render import regions_heading
+    with_paper, without = _synthetic_regions(4, printed=True), _synthetic_regions(4, printed=False)
+    assert "paper" in regions_heading(with_paper) and "paper" not in regions_heading(without)
+    for r in (with_paper, without):
+        assert regions_heading(r).startswith("Certified region 𝒳0 = {x ∈ X : T(x) ∈ Z0} (slices through the "
+                                             "operating point)")
+    boxes = {k: with_paper[k] for k in ("X", "Omega", "X0", "Z", "printed_X0", "states")}
+    assert regions_heading(boxes) == "Certified region: X0 and Ω = T⁻¹(Z) against X and the paper's printed X0"
+    boxes["printed_X0"] = None
+    assert regions_heading(boxes) == "Certified region: X0 and Ω = T⁻¹(Z) against X"
+
+
+def _report_of(regions, verdict="certified"):
+    from pathlib import Path
+    cert = json.loads((Path(__file__).resolve().parents[2] / "reports" / "example2d.json").read_text())
+    cert["verdict"] = verdict
+    cert["regions"] = regions
+    return render_report(cert)
+
+
+def test_the_verdict_banner_gives_the_region_and_its_g():
+    from verifiedrmpc.report.render import region_text
+    r = _synthetic_regions(4)
+    html = _report_of(r)
+    banner = re.search(r'<div class="verdict[^>]*id="verdict">(.*?)</div>', html, re.S).group(1)
+    assert "certified region 𝒳0: g = 0.316 (95 % 0.308–0.324) of the paper&#39;s printed X0; largest box X0 g = 0.2" in banner
+    assert "Certified region 𝒳0 = {x ∈ X : T(x) ∈ Z0} (slices through the operating point)" in html
+    assert "and the paper&#39;s printed X0</h3>" in html
+    plain = _synthetic_regions(2, printed=False)
+    text = region_text({"verdict": "certified", "regions": plain})
+    assert text.startswith("certified region 𝒳0: volume 0.01 (95 % 0.009–0.011)") and "paper" not in text
+    assert region_text({"verdict": "refused", "regions": plain}).startswith("start region 𝒳0 (not certified)")
+    html = _report_of(plain)
+    assert "paper" not in re.search(r"<h3>Certified region[^<]*</h3>", html).group(0)
+    assert region_text({"verdict": "certified", "regions": {"X": plain["X"]}}) == ""   # no Z0: as before
+    html = _report_of({k: plain[k] for k in ("X", "Omega", "X0", "Z", "printed_X0", "states")})
+    assert 'id="verdict-region"' not in html

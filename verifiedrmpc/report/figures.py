@@ -36,20 +36,57 @@ def svg_of(fig):
     return text[text.index("<svg"):]
 
 
+def _slice_of(regions, a, b):
+    for sl in regions.get("slices") or []:
+        if list(sl.get("pair", [])) == [a, b]:
+            return sl
+    return None
+
+
+def _draw_slice(ax, sl, gid):
+    """The certified points of a slice (code ``"1"``) as a filled region, undecided ones (``"2"``)
+    as crosses; returns the legend handles."""
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+    x, y = np.asarray(sl["x"], dtype=float), np.asarray(sl["y"], dtype=float)
+    codes = np.array([list(r) for r in sl["certified"]])
+    handles = []
+    cert = (codes == "1").astype(float)
+    if cert.any():
+        cs = ax.contourf(x, y, cert, levels=[0.5, 1.5], colors=["tab:green"], alpha=0.45, zorder=1)
+        cs.set_gid(gid)
+        ax.contour(x, y, cert, levels=[0.5], colors=["darkgreen"], linewidths=0.9, zorder=2)
+        handles.append(Patch(facecolor="tab:green", alpha=0.45, edgecolor="darkgreen",
+                             label=r"certified region $\mathcal{X}_0$ = {x ∈ X : T(x) ∈ Z0} (slice)"))
+    iy, ix = np.nonzero(codes == "2")
+    if len(ix):
+        ax.plot(x[ix], y[iy], "x", color="tab:orange", ms=3, zorder=3)
+        handles.append(Line2D([], [], ls="", marker="x", color="tab:orange", label="undecided (rigorous test)"))
+    return handles
+
+
 def fig_regions(regions, pairs=((0, 1), (2, 3)), units=None):
     """The certified region: X, the hull of Ω = T⁻¹(Z) (the states the controller can meet), the
-    certified X0 and the paper's printed X0 (when the plant file gives it), in 2-D projections."""
+    certified X0 and the paper's printed X0 (when the plant file gives it), in 2-D projections.
+
+    With a start region (``regions["slices"]``, the tube scheme) also the certified region
+    𝒳0 = {x ∈ X : T(x) ∈ Z0} filled, in slices through the operating point (the other
+    coordinates 0); the boxes all contain the origin, so their slices are their projections."""
     n = len(regions["X"]["lower"])
     pairs = [p for p in pairs if max(p) < n] or [(0, min(1, n - 1))]
     fig, axes = plt.subplots(1, len(pairs), figsize=(5.2 * len(pairs), 4.2), squeeze=False)
+    sliced = bool(regions.get("slices"))
+    x0_style = (dict(edgecolor="tab:green", lw=1.4, ls="-", facecolor="none", hatch="////", fill=False) if sliced else
+                dict(edgecolor="tab:green", lw=1.6, ls="-", facecolor="tab:green", alpha=0.25, fill=True))
     style = [("X", "X (state constraint)", dict(edgecolor="0.3", lw=1.2, ls="-")),
              ("Omega", "hull of Ω = T⁻¹(Z)", dict(edgecolor="tab:blue", lw=1.0, ls="--")),
              ("printed_X0", "X0 printed by the paper (not certified)", dict(edgecolor="tab:red", lw=1.0, ls=":")),
-             ("X0", "certified X0", dict(edgecolor="tab:green", lw=1.6, ls="-", facecolor="tab:green", alpha=0.25,
-                                         fill=True))]
+             ("X0", r"largest certified box X0 inside $\mathcal{X}_0$" if sliced else "certified X0", x0_style)]
     names = regions.get("states") or [f"x{i + 1}" for i in range(n)]
     xu = _units(units, "states", n)
     for ax, (a, b) in zip(axes[0], pairs):
+        sl = _slice_of(regions, a, b) if sliced else None
+        handles = _draw_slice(ax, sl, f"certified-region-x{a + 1}-x{b + 1}") if sl else []
         for key, label, kw in style:
             box = regions.get(key)
             if not box:
@@ -57,14 +94,22 @@ def fig_regions(regions, pairs=((0, 1), (2, 3)), units=None):
             lo, hi = box["lower"], box["upper"]
             opts = dict(fill=False)
             opts.update(kw)
-            ax.add_patch(Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], label=label, **opts))
+            ax.add_patch(Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], label=label, zorder=4, **opts))
         X = regions["X"]
         ax.set_xlim(1.08 * X["lower"][a], 1.08 * X["upper"][a])
         ax.set_ylim(1.08 * X["lower"][b], 1.08 * X["upper"][b])
         ax.set_xlabel(labelled(names[a], xu[a]))
         ax.set_ylabel(labelled(names[b], xu[b]))
-        ax.legend(loc="upper right", fontsize=7)
-        ax.set_title(f"{names[a]}–{names[b]} projection")
+        boxes, labels = ax.get_legend_handles_labels()
+        ax.legend(handles + boxes, [h.get_label() for h in handles] + labels, loc="upper right", fontsize=7)
+        if sl:
+            others = [names[i] for i in range(n) if i not in (a, b)]
+            if others:
+                ax.set_title(f"{names[a]}–{names[b]} slice through the operating point ({' = '.join(others)} = 0)")
+            else:
+                ax.set_title(f"{names[a]}–{names[b]}: the region itself (two states, no slice)")
+        else:
+            ax.set_title(f"{names[a]}–{names[b]} projection")
     return svg_of(fig)
 
 

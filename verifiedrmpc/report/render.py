@@ -7,7 +7,8 @@ import numpy as np
 
 from . import figures
 
-__all__ = ["render_report", "CAMPAIGN_KEYS", "witness_rows", "verdict_banner", "provenance_rows", "RECHECK"]
+__all__ = ["render_report", "CAMPAIGN_KEYS", "witness_rows", "verdict_banner", "region_text", "regions_heading",
+           "provenance_rows", "RECHECK"]
 
 CAMPAIGN_KEYS = ("runs", "steps", "strategies", "qp_solves", "infeasible", "fallbacks", "state_violations",
                  "input_violations", "lemma3_violations", "nesting_violations", "recursive_feasibility_violations",
@@ -83,6 +84,45 @@ def verdict_banner(cert):
     return word.capitalize(), rest
 
 
+def regions_heading(regions):
+    """The regions figure's heading: the region 𝒳0 with a start region (slices), else the box X0;
+    the paper's printed X0 named only when the plant file gives one."""
+    paper = " and the paper's printed X0" if regions.get("printed_X0") else ""
+    if regions.get("slices"):
+        return ("Certified region 𝒳0 = {x ∈ X : T(x) ∈ Z0} (slices through the operating point), the largest box X0 "
+                f"inside it and Ω = T⁻¹(Z) against X{paper}")
+    return f"Certified region: X0 and Ω = T⁻¹(Z) against X{paper}"
+
+
+def _g_text(g, interval):
+    text = num(g, ".3g")
+    if interval and all(isinstance(v, (int, float)) for v in interval):
+        text += f" (95 % {num(interval[0], '.3g')}–{num(interval[1], '.3g')})"
+    return text
+
+
+def region_text(cert):
+    """The start region's line of the verdict banner (``""`` without a region): its size as ``g``
+    against the paper's printed X0 when the plant file gives one (``g = (vol(𝒳0)/vol(printed
+    X0))^(1/n)``, vol(𝒳0) by Monte Carlo with the rigorous membership test), else its volume."""
+    r = cert.get("regions") or {}
+    vol = r.get("region_volume")
+    if not r.get("slices") or not vol:
+        return ""
+    what = "certified region 𝒳0" if cert.get("verdict") == "certified" else "start region 𝒳0 (not certified)"
+    if r.get("region_g") is not None:
+        text = f"{what}: g = {_g_text(r['region_g'], r.get('region_g_interval'))} of the paper's printed X0"
+        if r.get("X0_g") is not None:
+            text += f"; largest box X0 g = {num(r['X0_g'], '.3g')}"
+        return text
+    text = f"{what}: volume {_g_text(vol.get('estimate'), vol.get('interval'))}"
+    box = r.get("X0")
+    if box and isinstance(vol.get("estimate"), (int, float)) and vol["estimate"] > 0:
+        share = float(np.prod(np.subtract(box["upper"], box["lower"]))) / vol["estimate"]
+        text += f"; largest box X0 {num(100 * share, '.2g')} % of it"
+    return text
+
+
 def provenance_rows(prov):
     """The provenance as ``(key, text)`` rows (library versions and the command on one line each)."""
     rows = []
@@ -132,9 +172,9 @@ def _unique_ids(figs):
 def _figures(cert):
     out = []
     units = cert.get("units")
-    if cert.get("regions") and cert["regions"].get("X"):
-        out.append(("Certified region: X0 and Ω = T⁻¹(Z) against X and the paper's printed X0",
-                    figures.fig_regions(cert["regions"], units=units)))
+    regions = cert.get("regions")
+    if regions and regions.get("X"):
+        out.append((regions_heading(regions), figures.fig_regions(regions, units=units)))
     traj = cert.get("trajectory")
     if traj:
         out.append(("Reach sets along a trajectory (paper Fig. 1)", figures.fig_reach_sets(traj, units=units)))
@@ -173,7 +213,8 @@ def render_report(cert):
                  for c in cert["claims"] if c.get("witness")}
     return _env().get_template("report.html.j2").render(
         cert=cert, deriv=deriv, derived_rows=derived_rows, set_rows=_set_rows(cert), n=n, z_heads=z_heads,
-        witnesses=witnesses, banner=verdict_banner(cert), provenance_rows=provenance_rows(cert.get("provenance", {})),
+        witnesses=witnesses, banner=verdict_banner(cert), region_line=region_text(cert),
+        provenance_rows=provenance_rows(cert.get("provenance", {})),
         w_sound=w_upper(ws), w_used=w_upper(w), figures=_figures(cert),
         campaign_keys=[k for k in CAMPAIGN_KEYS if cert.get("campaign") and k in cert["campaign"]],
         timing_rows=timing_rows, plant_description=cert.get("plant_description", ""))
