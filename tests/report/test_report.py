@@ -145,31 +145,72 @@ def _synthetic_regions(n=4, printed=True, seed=0):
     return out
 
 
-def _titles(monkeypatch):
+def _captured(monkeypatch):
+    """The figures ``svg_of`` is called with (their artists stay readable after it closes them)."""
     from verifiedrmpc.report import figures
-    titles = []
+    figs = []
     real = figures.svg_of
 
     def capture(fig):
-        titles.extend(ax.get_title() for ax in fig.axes)
+        figs.append(fig)
         return real(fig)
     monkeypatch.setattr(figures, "svg_of", capture)
-    return titles
+    return figs
+
+
+def _titles(fig):
+    return [ax.get_title() for ax in fig.axes if ax.axison]
+
+
+def _by_gid(fig, gid):
+    return [a for ax in fig.axes for a in ax.get_children() if a.get_gid() == gid]
 
 
 def test_fig_regions_fills_the_slices_of_the_start_region(monkeypatch):
     from verifiedrmpc.report import figures
-    titles = _titles(monkeypatch)
-    svg = figures.fig_regions(_synthetic_regions(4), units={"states": ["rad", "rad", "rad/s", "rad/s"]})
+    figs = _captured(monkeypatch)
+    regions = _synthetic_regions(4)
+    svg = figures.fig_regions(regions, units={"states": ["rad", "rad", "rad/s", "rad/s"]})
     assert svg.startswith("<svg")
     assert 'id="certified-region-x1-x2"' in svg and 'id="certified-region-x3-x4"' in svg
-    assert titles == ["x1–x2 slice through the operating point (x3 = x4 = 0)",
-                      "x3–x4 slice through the operating point (x1 = x2 = 0)"]
+    assert 'id="undecided-region-x1-x2"' in svg                # undecided points drawn, apart
+    # the region is small against X: a second row zooms on it, one cell per grid point
+    assert _titles(figs[-1]) == ["x1–x2 slice through the operating point (x3 = x4 = 0)",
+                                 "x3–x4 slice through the operating point (x1 = x2 = 0)",
+                                 "x1–x2 slice near the operating point: one cell per grid point",
+                                 "x3–x4 slice near the operating point: one cell per grid point"]
+    sl = regions["slices"][0]
+    x, y = np.asarray(sl["x"]), np.asarray(sl["y"])
+    codes = np.array([list(r) for r in sl["certified"]])
+    (mesh,) = _by_gid(figs[-1], "region-cells-x1-x2")
+    cells = np.asarray(mesh.get_array()).reshape(mesh.get_coordinates().shape[0] - 1, -1)
+    keep_x, keep_y = (x >= -0.46 - 0.06) & (x <= 0.46 + 0.06), (y >= -0.46 - 0.06) & (y <= 0.46 + 0.06)
+    want = np.select([codes == "1", codes == "2"], [0, 1], 2)[np.ix_(keep_y, keep_x)]
+    assert cells.shape == want.shape and np.array_equal(cells, want)      # each cell its point's code
+    (marks,) = _by_gid(figs[-1], "undecided-region-x1-x2")
+    iy, ix = np.nonzero(codes == "2")
+    assert sorted(zip(marks.get_xdata(), marks.get_ydata())) == sorted(zip(x[ix], y[iy]))
+    text = " ".join(t.get_text() for ax in figs[-1].axes for t in ax.texts)
+    count = {c: int(np.count_nonzero(codes == c)) for c in "012"}
+    assert f"{count['1']} certified, {count['2']} undecided, {count['0']} not certified" in text
     old = _synthetic_regions(4)
     for key in ("slices", "slice_codes", "X0_hull", "region_volume", "region_g", "region_g_interval", "X0_g"):
         old.pop(key)
-    svg = figures.fig_regions(old)                             # a certificate without Z0: boxes only
-    assert "certified-region" not in svg and titles[-2:] == ["x1–x2 projection", "x3–x4 projection"]
+    svg = figures.fig_regions(old)                             # a certificate without Z0: boxes only, as before
+    assert "certified-region" not in svg and not _by_gid(figs[-1], "region-cells-x1-x2")
+    assert _titles(figs[-1]) == ["x1–x2 projection", "x3–x4 projection"] and len(figs[-1].axes) == 2
+    assert [t.get_text() for t in figs[-1].axes[0].get_legend().get_texts()] == [
+        "X (state constraint)", "hull of Ω = T⁻¹(Z)", "X0 printed by the paper (not certified)", "certified X0"]
+
+
+def test_fig_regions_does_not_zoom_on_a_region_as_large_as_x(monkeypatch):
+    from verifiedrmpc.report import figures
+    figs = _captured(monkeypatch)
+    regions = _synthetic_regions(4)
+    regions["X0_hull"] = {"lower": [-0.9] * 4, "upper": [0.9] * 4}
+    svg = figures.fig_regions(regions)
+    assert 'id="certified-region-x1-x2"' in svg and not _by_gid(figs[-1], "region-cells-x1-x2")
+    assert len(figs[-1].axes) == 2 and _titles(figs[-1])[0] == "x1–x2 slice through the operating point (x3 = x4 = 0)"
 
 
 def test_fig_regions_of_a_small_plant_draws_its_region(monkeypatch):
@@ -178,10 +219,11 @@ def test_fig_regions_of_a_small_plant_draws_its_region(monkeypatch):
     from ..conftest import design_of
     d = design_of("example2d")
     regions = regions_section(d.plant, d, samples=200)
-    titles = _titles(monkeypatch)
+    figs = _captured(monkeypatch)
     svg = figures.fig_regions(regions)
-    assert 'id="certified-region-x1-x2"' in svg
-    assert titles == ["x1–x2: the region itself (two states, no slice)"]
+    assert 'id="certified-region-x1-x2"' in svg and _by_gid(figs[-1], "region-cells-x1-x2")
+    assert _titles(figs[-1]) == ["x1–x2: the region itself (two states, no slice)",
+                                 "x1–x2 near the operating point: one cell per grid point"]
 
 
 def test_the_regions_heading_names_the_paper_only_with_a_printed_x0():
@@ -191,6 +233,7 @@ def test_the_regions_heading_names_the_paper_only_with_a_printed_x0():
     for r in (with_paper, without):
         assert regions_heading(r).startswith("Certified region 𝒳0 = {x ∈ X : T(x) ∈ Z0} (slices through the "
                                              "operating point)")
+    assert regions_heading(with_paper, certified=False).startswith("Start region 𝒳0 (not certified) = {x ∈ X")
     boxes = {k: with_paper[k] for k in ("X", "Omega", "X0", "Z", "printed_X0", "states")}
     assert regions_heading(boxes) == "Certified region: X0 and Ω = T⁻¹(Z) against X and the paper's printed X0"
     boxes["printed_X0"] = None
@@ -210,7 +253,9 @@ def test_the_verdict_banner_gives_the_region_and_its_g():
     r = _synthetic_regions(4)
     html = _report_of(r)
     banner = re.search(r'<div class="verdict[^>]*id="verdict">(.*?)</div>', html, re.S).group(1)
-    assert "certified region 𝒳0: g = 0.316 (95 % 0.308–0.324) of the paper&#39;s printed X0; largest box X0 g = 0.2" in banner
+    assert ("certified region 𝒳0: g = 0.316 (95 % 0.308–0.324) of the paper&#39;s printed X0 (g = (vol(𝒳0) / "
+            "vol(printed X0))^(1/4); vol(𝒳0) by Monte Carlo, 4000 samples") in banner
+    assert banner.endswith("the largest box X0 inside it: g = 0.2</span>")
     assert "Certified region 𝒳0 = {x ∈ X : T(x) ∈ Z0} (slices through the operating point)" in html
     assert "and the paper&#39;s printed X0</h3>" in html
     plain = _synthetic_regions(2, printed=False)

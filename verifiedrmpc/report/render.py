@@ -84,12 +84,13 @@ def verdict_banner(cert):
     return word.capitalize(), rest
 
 
-def regions_heading(regions):
+def regions_heading(regions, certified=True):
     """The regions figure's heading: the region 𝒳0 with a start region (slices), else the box X0;
     the paper's printed X0 named only when the plant file gives one."""
     paper = " and the paper's printed X0" if regions.get("printed_X0") else ""
     if regions.get("slices"):
-        return ("Certified region 𝒳0 = {x ∈ X : T(x) ∈ Z0} (slices through the operating point), the largest box X0 "
+        what = "Certified region 𝒳0" if certified else "Start region 𝒳0 (not certified)"
+        return (f"{what} = {{x ∈ X : T(x) ∈ Z0}} (slices through the operating point), the largest box X0 "
                 f"inside it and Ω = T⁻¹(Z) against X{paper}")
     return f"Certified region: X0 and Ω = T⁻¹(Z) against X{paper}"
 
@@ -104,22 +105,27 @@ def _g_text(g, interval):
 def region_text(cert):
     """The start region's line of the verdict banner (``""`` without a region): its size as ``g``
     against the paper's printed X0 when the plant file gives one (``g = (vol(𝒳0)/vol(printed
-    X0))^(1/n)``, vol(𝒳0) by Monte Carlo with the rigorous membership test), else its volume."""
+    X0))^(1/n)``, vol(𝒳0) by Monte Carlo with the rigorous membership test), else its volume; an
+    estimate, said so (the region is certified, its volume is not)."""
     r = cert.get("regions") or {}
     vol = r.get("region_volume")
-    if not r.get("slices") or not vol:
+    if not vol or not r.get("X"):
         return ""
     what = "certified region 𝒳0" if cert.get("verdict") == "certified" else "start region 𝒳0 (not certified)"
+    how = (f"vol(𝒳0) by Monte Carlo, {vol.get('samples')} samples of its box hull, each by the rigorous "
+           "membership test")
     if r.get("region_g") is not None:
-        text = f"{what}: g = {_g_text(r['region_g'], r.get('region_g_interval'))} of the paper's printed X0"
+        n = len(r["X"]["lower"])
+        text = (f"{what}: g = {_g_text(r['region_g'], r.get('region_g_interval'))} of the paper's printed X0 "
+                f"(g = (vol(𝒳0) / vol(printed X0))^(1/{n}); {how})")
         if r.get("X0_g") is not None:
-            text += f"; largest box X0 g = {num(r['X0_g'], '.3g')}"
+            text += f"; the largest box X0 inside it: g = {num(r['X0_g'], '.3g')}"
         return text
-    text = f"{what}: volume {_g_text(vol.get('estimate'), vol.get('interval'))}"
+    text = f"{what}: volume {_g_text(vol.get('estimate'), vol.get('interval'))} ({how})"
     box = r.get("X0")
     if box and isinstance(vol.get("estimate"), (int, float)) and vol["estimate"] > 0:
         share = float(np.prod(np.subtract(box["upper"], box["lower"]))) / vol["estimate"]
-        text += f"; largest box X0 {num(100 * share, '.2g')} % of it"
+        text += f"; the largest box X0 inside it: {num(100 * share, '.2g')} % of it"
     return text
 
 
@@ -174,7 +180,8 @@ def _figures(cert):
     units = cert.get("units")
     regions = cert.get("regions")
     if regions and regions.get("X"):
-        out.append((regions_heading(regions), figures.fig_regions(regions, units=units)))
+        out.append((regions_heading(regions, cert.get("verdict") == "certified"),
+                    figures.fig_regions(regions, units=units)))
     traj = cert.get("trajectory")
     if traj:
         out.append(("Reach sets along a trajectory (paper Fig. 1)", figures.fig_reach_sets(traj, units=units)))
