@@ -11,8 +11,8 @@ from verifiedrmpc.reach.model import set_box
 from verifiedrmpc.symbolic import compare_printed
 from verifiedrmpc.symbolic.summary import derivation_json
 
-__all__ = ["derivation_section", "given_sets", "regions_section", "region_slices", "region_volume", "trajectory_section",
-           "input_bounds_section", "units_section"]
+__all__ = ["derivation_section", "given_sets", "regions_section", "region_slices", "region_volume",
+           "trajectory_section", "input_bounds_section", "units_section"]
 
 #: The box of the paper's Fig. 2 (Example 1): X_{k+j|k} = [-pi/4, 0] x [-0.9666, -0.6283].
 PAPER_FIG2_BOX = ([-math.pi / 4, -0.9666], [0.0, -0.6283])

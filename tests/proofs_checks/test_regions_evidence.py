@@ -67,6 +67,45 @@ def test_the_region_volume_is_seeded_and_its_interval_holds_the_estimate(small):
     X0 = d.sets["X0"]
     v0 = float(np.prod(np.asarray(X0.upper, dtype=float) - np.asarray(X0.lower, dtype=float)))
     assert hi >= v0 * 0.8
+    # two states: the slice is the region itself, and its grid's area (each certified point its
+    # cell) agrees with the Monte Carlo estimate
+    sl = evidence.region_slices(d.plant, d)[0]
+
+    def widths(v):
+        v = np.asarray(v)
+        return np.diff(np.concatenate([[v[0]], 0.5 * (v[1:] + v[:-1]), [v[-1]]]))
+    certified = np.array([list(r) for r in sl["certified"]]) == "1"
+    area = float((np.outer(widths(sl["y"]), widths(sl["x"])) * certified).sum())
+    assert a["estimate"] == pytest.approx(area, rel=0.1)
+
+
+def _fake_membership(model, D, b, X_spec, x):
+    """A stand-in of the membership test with a known answer: certified on the box
+    [0.1, 0.5] × [-0.2, 0.2] (off the origin), undecided on a band of width 0.05 around it."""
+    def inside(w):
+        return 0.1 - w <= x[0] <= 0.5 + w and abs(x[1]) <= 0.2 + w
+    if inside(0.0):
+        return "certified", 0.0, 0
+    return ("undecided" if inside(0.05) else "not certified"), 0.0, 0
+
+
+def test_slices_and_volume_take_each_code_from_the_membership_test(small, monkeypatch):
+    from verifiedrmpc.rmpc import region
+    d = small
+    monkeypatch.setattr(region, "membership", _fake_membership)
+    sl = evidence.region_slices(d.plant, d)[0]
+    codes = {c: 0 for c in CODE}
+    for i, row in enumerate(sl["certified"]):
+        for j, c in enumerate(row):
+            assert CODE[c] == _fake_membership(None, None, None, None, [sl["x"][j], sl["y"][i]])[0]
+            codes[c] += 1
+    assert codes["1"] and codes["2"] and codes["0"]
+    vol = evidence.region_volume(d.plant, d, samples=3000, seed=1)
+    frac = vol["hull_volume"] / vol["samples"]
+    box, band = 0.4 * 0.4, 0.5 * 0.5 - 0.4 * 0.4                 # the certified box, the undecided band
+    lo, hi = vol["interval"]
+    assert lo <= box <= hi and vol["estimate"] == pytest.approx(box, rel=0.1)    # undecided counts outside
+    assert vol["undecided"] * frac == pytest.approx(band, rel=0.15)
 
 
 def test_regions_section_gives_g_only_against_a_printed_x0(small):

@@ -211,6 +211,9 @@ def test_fig_regions_does_not_zoom_on_a_region_as_large_as_x(monkeypatch):
     svg = figures.fig_regions(regions)
     assert 'id="certified-region-x1-x2"' in svg and not _by_gid(figs[-1], "region-cells-x1-x2")
     assert len(figs[-1].axes) == 2 and _titles(figs[-1])[0] == "x1–x2 slice through the operating point (x3 = x4 = 0)"
+    codes = "".join(regions["slices"][0]["certified"])
+    assert (f"{codes.count('1')} certified, {codes.count('2')} undecided, {codes.count('0')} not certified"
+            in figs[-1].axes[0].texts[0].get_text())               # the counts in the panel itself
 
 
 def test_fig_regions_of_a_small_plant_draws_its_region(monkeypatch):

@@ -108,7 +108,7 @@ def _draw_zoom(ax, sl, regions, a, b, limits, gid):
     from matplotlib.colors import ListedColormap
     x, y = np.asarray(sl["x"], dtype=float), np.asarray(sl["y"], dtype=float)
     codes = _codes(sl)
-    value = np.zeros(codes.shape)
+    value = np.full(codes.shape, float(len(SLICE_COLOURS) - 1))      # "not certified" unless told
     for k, (c, _, _) in enumerate(SLICE_COLOURS):
         value[codes == c] = k
     (xl, xh), (yl, yh) = limits
@@ -130,18 +130,25 @@ def _draw_zoom(ax, sl, regions, a, b, limits, gid):
     ax.set_xlim(xl, xh)
     ax.set_ylim(yl, yh)
     ax.grid(False)
+    _count_text(ax, sl)
+
+
+def _count_text(ax, sl):
+    """The slice's grid and how the rigorous test classified its points, in the lower left."""
     count = _slice_counts(sl)
-    ax.text(0.02, 0.02, f"rigorous test on the {len(x)} × {len(y)} grid of the slice:\n{count['1']} certified, "
-            f"{count['2']} undecided, {count['0']} not certified", transform=ax.transAxes, fontsize=7, va="bottom",
-            ha="left", zorder=5, bbox=dict(boxstyle="round", facecolor="white", alpha=0.85, lw=0.5))
+    ax.text(0.02, 0.02, f"rigorous test on the {len(sl['x'])} × {len(sl['y'])} grid of the slice:\n{count['1']} "
+            f"certified, {count['2']} undecided, {count['0']} not certified", transform=ax.transAxes, fontsize=7,
+            va="bottom", ha="left", zorder=5, bbox=dict(boxstyle="round", facecolor="white", alpha=0.85, lw=0.5))
 
 
 def _zoom_legend(fig, ncol):
     from matplotlib.patches import Patch
     handles = [Patch(facecolor=colour, edgecolor="0.6", lw=0.5, label=f"grid point {label}")
                for _, label, colour in SLICE_COLOURS]
-    handles += [Patch(fill=False, edgecolor="darkgreen", lw=1.4, hatch="////", label=f"largest box X0 inside {_REGION}"),
-                Patch(fill=False, edgecolor="0.35", lw=1.0, ls="--", label=f"box hull X0_hull ⊇ {_REGION} (its projection)")]
+    handles += [Patch(fill=False, edgecolor="darkgreen", lw=1.4, hatch="////",
+                      label=f"largest box X0 inside {_REGION}"),
+                Patch(fill=False, edgecolor="0.35", lw=1.0, ls="--",
+                      label=f"box hull X0_hull ⊇ {_REGION} (its projection)")]
     fig.legend(handles=handles, loc="upper center", ncol=ncol, fontsize=7, bbox_to_anchor=(0.5, 0.03), frameon=False)
 
 
@@ -160,7 +167,8 @@ def fig_regions(regions, pairs=((0, 1), (2, 3)), units=None):
     𝒳0 = {x ∈ X : T(x) ∈ Z0} filled, in slices through the operating point (the other
     coordinates 0); the boxes all contain the origin, so their slices are their projections.
     When the region is small against X (:func:`_zoom_limits`) a second row shows each slice near
-    the operating point, every grid point a cell coloured by the rigorous membership test."""
+    the operating point, every grid point a cell coloured by the rigorous membership test; the
+    counts of the test's classes are written in the panel (the zoom's, else the slice's)."""
     n = len(regions["X"]["lower"])
     pairs = [p for p in pairs if max(p) < n] or [(0, min(1, n - 1))]
     sliced = bool(regions.get("slices"))
@@ -190,6 +198,8 @@ def fig_regions(regions, pairs=((0, 1), (2, 3)), units=None):
             opts = dict(fill=False)
             opts.update(kw)
             ax.add_patch(Rectangle((lo[a], lo[b]), hi[a] - lo[a], hi[b] - lo[b], label=label, zorder=4, **opts))
+        if sl and rows == 1:
+            _count_text(ax, sl)
         if zoom:
             (xl, xh), (yl, yh) = zoom
             ax.add_patch(Rectangle((xl, yl), xh - xl, yh - yl, fill=False, edgecolor="k", lw=0.6, ls=(0, (1, 2)),
