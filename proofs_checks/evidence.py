@@ -73,11 +73,14 @@ def units_section(plant, lin):
     return {"states": states, "inputs": inputs, "outputs": outputs, "z": z, "v": v}
 
 
-#: points per axis of a slice's grid (a uniform part over X's extent and a finer part over the
-#: region's box hull, merged: about ``SLICE_COARSE + SLICE_FINE`` points)
+#: points per axis of a slice's grid, merged from three uniform parts: over X's extent, over the
+#: region's box hull X0_hull (widened) and over the slice's own extent (found by a first pass on
+#: the first two, widened by one of their cells); a part's points inside a finer part's range are
+#: dropped, so the spacing changes only at a part's ends
 SLICE_COARSE = 21
+SLICE_HULL = 25
 SLICE_FINE = 45
-#: the finer part covers X0_hull widened by this factor (the region's edge shows)
+#: the hull's part covers X0_hull widened by this factor (the region's edge shows)
 SLICE_MARGIN = 1.15
 #: the codes of a slice's rows (``regions.slices[i].certified``)
 SLICE_CODES = {"0": "not certified", "1": "certified", "2": "undecided"}
@@ -88,19 +91,29 @@ VOLUME_SEED = 0
 Z95 = 1.959963984540054
 
 
-def _slice_axis(lo, hi, flo, fhi):
-    """The grid of one axis of a slice: a uniform one over ``[lo, hi]`` (X's extent) merged with a
-    finer one over ``[flo, fhi]`` (the region's box hull, widened); the coarse points inside the fine
-    range are dropped, so the spacing only changes at its ends; the operating point's 0 is a
-    grid point."""
-    if flo is None or not flo < fhi:
-        pts = np.linspace(lo, hi, SLICE_COARSE + SLICE_FINE)
-    else:
-        coarse = np.linspace(lo, hi, SLICE_COARSE)
-        pts = np.concatenate([coarse[(coarse < flo) | (coarse > fhi)], np.linspace(flo, fhi, SLICE_FINE)])
+def _slice_axis(parts):
+    """The grid of one axis of a slice from ``parts`` = ``[(lo, hi, count)]``, the widest (X's
+    extent) first: each part uniform, its points inside a later (finer) part's range dropped; the
+    operating point's 0 is a grid point when X's extent holds it."""
+    pts = []
+    for k, (lo, hi, count) in enumerate(parts):
+        p = np.linspace(lo, hi, count) if lo < hi else np.array([lo])
+        for flo, fhi, _ in parts[k + 1:]:
+            p = p[(p < flo) | (p > fhi)]
+        pts.append(p)
+    lo, hi = parts[0][0], parts[0][1]
     if lo <= 0.0 <= hi:
-        pts = np.append(pts, 0.0)
-    return [float(v) for v in np.unique(pts)]
+        pts.append(np.array([0.0]))
+    return [float(v) for v in np.unique(np.concatenate(pts))]
+
+
+def _extent(values, codes, axis):
+    """The range of ``values`` where some point is certified or undecided (``codes != "0"`` along
+    ``axis``), widened by one grid step each side; None when there is none."""
+    idx = np.flatnonzero((codes != "0").any(axis=axis))
+    if not len(idx):
+        return None
+    return values[max(idx[0] - 1, 0)], values[min(idx[-1] + 1, len(values) - 1)]
 
 
 def _slice_pairs(n):
@@ -110,10 +123,11 @@ def _slice_pairs(n):
 
 def region_slices(plant, design, pairs=None):
     """2-D slices of the certified region 𝒳0 = {x ∈ X : T(x) ∈ Z0} through the operating point
-    (the other coordinates 0): for each pair ``(a, b)`` a grid over X's extent (finer over the
-    region's box hull), each point classified by the rigorous membership test
-    (:func:`verifiedrmpc.rmpc.region.membership`).  ``certified[i][j]`` is the code of the point
-    ``(x[j], y[i])`` (:data:`SLICE_CODES`)."""
+    (the other coordinates 0): for each pair ``(a, b)`` a grid over X's extent, finer over the
+    region's box hull and finest over the slice itself (:data:`SLICE_COARSE`, :func:`_slice_axis`),
+    each point classified by the rigorous membership test
+    (:func:`verifiedrmpc.rmpc.region.membership`; a point of both passes is tested once).
+    ``certified[i][j]`` is the code of the point ``(x[j], y[i])`` (:data:`SLICE_CODES`)."""
     from verifiedrmpc.rmpc.region import membership
     Z0 = design.sets.get("Z0")
     if Z0 is None:
@@ -123,26 +137,41 @@ def region_slices(plant, design, pairs=None):
     n = design.model.n
     X_spec = plant.sets["X"]
     code = {"not certified": "0", "certified": "1", "undecided": "2"}
-    out = []
-    for a, b in (_slice_pairs(n) if pairs is None else pairs):
-        axes = []
-        for i in (a, b):
-            lo, hi = float(X.lower[i]), float(X.upper[i])
-            flo = fhi = None
-            if hull is not None:
-                c = 0.5 * (float(hull.lower[i]) + float(hull.upper[i]))
-                r = 0.5 * SLICE_MARGIN * (float(hull.upper[i]) - float(hull.lower[i]))
-                flo, fhi = max(lo, c - r), min(hi, c + r)
-            axes.append(_slice_axis(lo, hi, flo, fhi))
-        xs, ys = axes
+    known = {}
+
+    def grid(a, b, xs, ys):
         rows = []
         point = [0.0] * n
         for yv in ys:
             row = []
             for xv in xs:
-                point[a], point[b] = xv, yv
-                row.append(code[membership(design.model, Z0.A, Z0.b, X_spec, point)[0]])
+                if (xv, yv) not in known:
+                    point[a], point[b] = xv, yv
+                    known[xv, yv] = code[membership(design.model, Z0.A, Z0.b, X_spec, point)[0]]
+                row.append(known[xv, yv])
             rows.append("".join(row))
+        return rows
+
+    out = []
+    for a, b in (_slice_pairs(n) if pairs is None else pairs):
+        known.clear()
+        parts = []
+        for i in (a, b):
+            lo, hi = float(X.lower[i]), float(X.upper[i])
+            part = [(lo, hi, SLICE_COARSE)]
+            if hull is not None:
+                c = 0.5 * (float(hull.lower[i]) + float(hull.upper[i]))
+                r = 0.5 * SLICE_MARGIN * (float(hull.upper[i]) - float(hull.lower[i]))
+                part.append((max(lo, c - r), min(hi, c + r), SLICE_HULL))
+            parts.append(part)
+        xs, ys = (_slice_axis(p) for p in parts)
+        rows = grid(a, b, xs, ys)                              # the first pass: where the slice lies
+        codes = np.array([list(r) for r in rows])
+        ex, ey = _extent(np.asarray(xs), codes, 0), _extent(np.asarray(ys), codes, 1)
+        if ex is not None and ey is not None:
+            xs = _slice_axis(parts[0] + [(ex[0], ex[1], SLICE_FINE)])
+            ys = _slice_axis(parts[1] + [(ey[0], ey[1], SLICE_FINE)])
+            rows = grid(a, b, xs, ys)
         out.append({"pair": [a, b], "through": [0.0] * n, "x": xs, "y": ys, "certified": rows})
     return out
 

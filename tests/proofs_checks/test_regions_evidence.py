@@ -40,6 +40,9 @@ def test_slices_of_a_small_plant_follow_the_membership_test(small):
     for i, row in enumerate(sl["certified"]):                 # every point, against membership itself
         for j, c in enumerate(row):
             assert membership(d.model, Z0.A, Z0.b, d.plant.sets["X"], [x[j], y[i]])[0] == CODE[c]
+    # the finest part of the grid lies on the slice itself: it spans many columns and rows
+    cert = np.array([list(r) for r in sl["certified"]]) == "1"
+    assert cert.any(axis=0).sum() >= evidence.SLICE_FINE // 2 and cert.any(axis=1).sum() >= evidence.SLICE_FINE // 2
     i0, j0 = sl["y"].index(0.0), sl["x"].index(0.0)
     assert sl["certified"][i0][j0] == "1"                     # the operating point is certified
     assert d.covers([0.0, 0.0])[0] == "certified start"
