@@ -338,6 +338,9 @@ REGION_ROUNDS = 3
 REGION_GROWTH = 1.15
 #: attempts of the rigorous check, each after pulling the offsets in by a further factor
 CERTIFY_ATTEMPTS = 4
+#: the rows of Z0 adapted to F in each round (:func:`.region_shape.adapted_directions`) instead
+#: of the fixed :func:`directions`
+ADAPTED_DIRECTIONS = True
 
 
 def region_box(vertices):
@@ -378,9 +381,17 @@ def region_and_plans(model, problem_for, omega, Z, E_tilde, r_bar, V_global, ste
     for r in range(REGION_ROUNDS):
         boxes = initial_input_boxes(model, reach, omega, V_global, steps)
         problem = problem_for(boxes or None)
+        search = problem
+        if ADAPTED_DIRECTIONS:         # rows along F's facets, a faster float oracle (region_shape)
+            from .region_shape import WarmFeasibility, adapted_directions
+            D = adapted_directions(problem, z_half, lambda rows: error_offsets(rows, E_tilde, r_bar))
+            e = error_offsets(D, E_tilde, r_bar)
+            search = WarmFeasibility(problem)
         cap = _axis_caps(D, *zbox)
-        b = choose_offsets(problem, D, e, cap, scale, None if best is None else best.b)
-        entry = {"round": r, "initial_input_boxes": len(boxes), "X0_reach": [list(reach[0]), list(reach[1])]}
+        start = None if best is None or not np.array_equal(best.D, D) else best.b
+        b = choose_offsets(search, D, e, cap, scale, start)
+        entry = {"round": r, "initial_input_boxes": len(boxes), "X0_reach": [list(reach[0]), list(reach[1])],
+                 "rows": len(D)}
         rounds.append(entry)
         if b is None:
             entry["result"] = "no feasible region"
