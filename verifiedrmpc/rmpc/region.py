@@ -11,6 +11,9 @@ the rest; the region here follows ``F``'s shape.
 * ``Z0 = {z : D z <= b}`` with fixed row directions ``D`` (the coordinate axes and the pairwise
   diagonals ``e_i ± q_ij e_j``, ``q_ij`` a dyadic near the ratio of Z's half-widths, so every
   entry of D is exact and small) and offsets ``b`` rounded to a dyadic grid (:func:`directions`).
+  With :data:`ADAPTED_DIRECTIONS` (the default) the rows are instead adapted to F's facets by
+  cutting planes, each rounded to a few-bit dyadic (:mod:`.region_shape`, a float proposal; the
+  fixed rows are the fallback of a round whose adapted rows give no certified region).
   Its vertex set is enumerated **exactly** in rational arithmetic (pycddlib in fraction mode).
 * ``P = {z : D z <= b + e}`` with ``e_k`` an upper bound of the support of ``Ẽ_max ⊕ [−r̄, r̄]``
   in the direction ``d_k``; then ``Z0 ⊕ Ẽ_max ⊕ [−r̄, r̄] ⊆ P`` row by row (the support of a
@@ -372,8 +375,7 @@ def region_and_plans(model, problem_for, omega, Z, E_tilde, r_bar, V_global, ste
     Returns ``(Region or None, info)``."""
     Zlo, Zhi = [float(v) for v in Z[0]], [float(v) for v in Z[1]]
     z_half = np.minimum(-np.asarray(Zlo), np.asarray(Zhi))
-    D = directions(z_half)
-    e = error_offsets(D, E_tilde, r_bar)
+    fixed = directions(z_half)
     scale = float(np.max(z_half))
     best, rounds = None, []
     zbox = (Zlo, Zhi)
@@ -381,30 +383,29 @@ def region_and_plans(model, problem_for, omega, Z, E_tilde, r_bar, V_global, ste
     for r in range(REGION_ROUNDS):
         boxes = initial_input_boxes(model, reach, omega, V_global, steps)
         problem = problem_for(boxes or None)
-        search = problem
-        if ADAPTED_DIRECTIONS:         # rows along F's facets, a faster float oracle (region_shape)
-            from .region_shape import WarmFeasibility, adapted_directions
-            D = adapted_directions(problem, z_half, lambda rows: error_offsets(rows, E_tilde, r_bar))
-            e = error_offsets(D, E_tilde, r_bar)
-            search = WarmFeasibility(problem)
-        cap = _axis_caps(D, *zbox)
-        start = None if best is None or not np.array_equal(best.D, D) else best.b
-        b = choose_offsets(search, D, e, cap, scale, start)
-        entry = {"round": r, "initial_input_boxes": len(boxes), "X0_reach": [list(reach[0]), list(reach[1])],
-                 "rows": len(D)}
+        entry = {"round": r, "initial_input_boxes": len(boxes), "X0_reach": [list(reach[0]), list(reach[1])]}
         rounds.append(entry)
-        if b is None:
-            entry["result"] = "no feasible region"
-            break
-        out, why = None, None
-        for attempt in range(CERTIFY_ATTEMPTS):
-            shrunk = _grid(b * (1.0 - FINAL_SHRINK * 4 ** attempt), scale)
-            out, why = certify_region(problem, D, shrunk, e)
+        out = None
+        for D, search in _row_candidates(problem, fixed, z_half, E_tilde, r_bar, entry):
+            e = error_offsets(D, E_tilde, r_bar)
+            cap = _axis_caps(D, *zbox)
+            start = None if best is None or not np.array_equal(best.D, D) else best.b
+            b = choose_offsets(search, D, e, cap, scale, start)
+            entry["rows"] = len(D)
+            if b is None:
+                entry["result"] = "no feasible region"
+                continue
+            for attempt in range(CERTIFY_ATTEMPTS):      # the original problem decides, never `search`
+                shrunk = _grid(b * (1.0 - FINAL_SHRINK * 4 ** attempt), scale)
+                out, why = certify_region(problem, D, shrunk, e)
+                if out is not None:
+                    b = shrunk
+                    break
             if out is not None:
-                b = shrunk
+                entry.pop("result", None)
                 break
-        if out is None:
             entry["result"] = why
+        if out is None:
             break
         plans, c = out
         vertices = exact_vertices(D, b)
@@ -424,7 +425,30 @@ def region_and_plans(model, problem_for, omega, Z, E_tilde, r_bar, V_global, ste
         if nxt is None:
             break
         zbox, reach = nz, nxt
-    return best, {"rounds": rounds, "directions": len(D)}
+    return best, {"rounds": rounds, "directions": len(fixed) if best is None else len(best.D),
+                  "adapted_directions": ADAPTED_DIRECTIONS}
+
+
+def _row_candidates(problem, fixed, z_half, E_tilde, r_bar, entry):
+    """The row sets a round tries, in order, each with the float oracle its offsets are searched
+    with: with :data:`ADAPTED_DIRECTIONS` the rows adapted to F (:func:`.region_shape.
+    adapted_directions`, searched with the warm :class:`.region_shape.WarmFeasibility`), then, if
+    those give no certified region, the fixed :func:`directions` (searched with ``problem``
+    itself); without it the fixed rows alone.  ``entry`` receives the adapted rows' record."""
+    if ADAPTED_DIRECTIONS:
+        from .region_shape import WarmFeasibility, adapted_directions
+        info = {}
+        try:
+            D = adapted_directions(problem, z_half, lambda rows: error_offsets(rows, E_tilde, r_bar), info=info)
+        except (VerifiedRMPCError, ValueError, RuntimeError, np.linalg.LinAlgError) as exc:
+            entry["adapted"] = {"error": str(exc)}
+        else:
+            entry["adapted"] = {k: info.get(k) for k in ("rows", "stop", "max_gauge", "gauge_lps")}
+            if not np.array_equal(D, fixed):
+                yield D, WarmFeasibility(problem)
+                entry["adapted"]["fell_back"] = "the adapted rows gave no certified region: " + \
+                    str(entry.get("result"))
+    yield fixed, problem
 
 
 def largest_box_inside(model, region, X_spec, budget=64):

@@ -5,7 +5,8 @@ for the most constrained ``k = 0`` QP; ``F`` is that QP's feasible set in ``z`` 
 projection of a polytope, containing the origin).  :func:`.region.choose_offsets` starts from
 ``F``'s supports ``s`` along the rows, ``P(α) = {D z <= α (s − e) + e}`` for the largest feasible
 ``α``: with the fixed axis and diagonal rows of :func:`.region.directions` the corners of
-``{D z <= s}`` stick far out of ``F`` (on the manipulator ``α ≈ 0.55``, Z0 a quarter of ``F``).
+``{D z <= s}`` stick far out of ``F`` (on the manipulator at E = 1°, 32 fixed rows, the certified
+region holds about 0.38 of the starts whose estimates all lie in ``F``; 40 adapted rows: 0.89).
 Here the rows are chosen so that ``{D z <= s}`` itself hardly leaves ``F``:
 
 * **Cutting planes.**  From the box ``{±e_i z <= s}`` (the axis rows, always kept first: they
@@ -16,7 +17,8 @@ Here the rows are chosen so that ``{D z <= s}`` itself hardly leaves ``F``:
   ``F``, read off that LP's duals (``λ ≥ 0``, ``λᵀ Gv = 0``: ``(Gzᵀ λ)ᵀ z <= λᵀ h`` on ``F``), with
   its offset ``s`` the support of ``F`` along the rounded normal (one LP).  Stops when no vertex
   has a gauge above ``1 + tol``, at ``max_rows`` rows, or when the next row would give ``P``
-  more than ``max_vertices`` vertices (counted for ``{D z <= s}`` and for ``α = 1/2``).  A facet
+  more than ``max_vertices`` vertices (counted for ``{D z <= s}`` and for ``α = 1/2``: a
+  heuristic bound, the final P may have a few more).  A facet
   of ``F`` cut this way is found exactly (its normal, up to the rounding), so a polytope ``F``
   with few facets is recovered row by row.
 * **Dyadic rows.**  Each normal is rounded to ``bits`` significant bits in the coordinates
@@ -26,8 +28,11 @@ Here the rows are chosen so that ``{D z <= s}`` itself hardly leaves ``F``:
   two, and P's exact rational vertex enumeration (:func:`.region.exact_vertices`) stays cheap.  A
   normal that rounds onto a row already kept is rounded again with up to ``EXTRA_BITS`` more bits.
 * **Speed.**  Every LP here, and the float ``plan_at`` the offset search calls for each vertex
-  (:class:`WarmFeasibility`), uses one HiGHS model kept between calls (``z`` fixed by its column
-  bounds, the last basis the warm start): several times faster than a fresh ``linprog``.
+  (:class:`WarmFeasibility`), uses one HiGHS model kept between calls (the public ``highspy``
+  package; ``z`` fixed by its column bounds, the last basis the warm start): on the manipulator
+  about 0.4 ms a call against about 5 ms for a fresh ``linprog``.  Without ``highspy``, or when
+  the kept model ends without an optimal, infeasible or unbounded status, a call is a fresh
+  ``scipy.optimize.linprog`` (counted in ``fresh_solves``).
 
 Nothing here is trusted: the offsets are chosen by :func:`.region.choose_offsets` and the region
 is certified by :func:`.region.certify_region` with the original problem, as with the fixed
@@ -59,18 +64,20 @@ MAX_ROWS_PER_DIM = 10
 #: independent re-check replays)
 MAX_VERTICES = 300
 
-try:                                                       # HiGHS through SciPy's own bindings
-    from scipy.optimize._highspy import _core as _highs
-except ImportError:                                        # pragma: no cover - older SciPy
-    _highs = None
+try:                                                       # HiGHS's own Python package (public API)
+    import highspy
+except ImportError:                                        # then every LP is a fresh linprog
+    highspy = None
 
 
 class _WarmLP:
     """``min cᵀ x`` over ``A x <= r`` (columns within ``[lower, upper]``, free by default) as one
-    HiGHS model kept between calls: ``solve`` changes the cost and fixes some columns, and HiGHS
-    starts from the last basis.  Returns ``(status, x, row_duals)`` with SciPy's codes (0 optimal,
-    2 infeasible, 3 unbounded) and HiGHS's dual signs (``<= 0`` on active rows); any other outcome,
-    or SciPy without its HiGHS bindings, is decided by a fresh ``linprog``."""
+    HiGHS model kept between calls (``highspy.Highs``): ``solve`` changes the cost and fixes some
+    columns, and HiGHS starts from the last basis.  Returns ``(status, x, row_duals)`` with
+    SciPy's codes (0 optimal, 2 infeasible, 3 unbounded) and HiGHS's dual signs (``<= 0`` on
+    active rows of a minimization).  Any other outcome of the kept model (an error, "unbounded or
+    infeasible", a time or iteration limit), and every call when ``highspy`` is not installed,
+    is decided by a fresh ``scipy.optimize.linprog`` (HiGHS too, same signs)."""
 
     def __init__(self, A, r, lower=None, upper=None):
         self.A = np.ascontiguousarray(A, dtype=float)
@@ -78,18 +85,20 @@ class _WarmLP:
         m, n = self.A.shape
         self.lower = np.full(n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
         self.upper = np.full(n, np.inf) if upper is None else np.asarray(upper, dtype=float)
+        self.fresh_solves = 0                              # calls decided by linprog (a count)
         self._h = None
-        if _highs is None:                                 # pragma: no cover - older SciPy
+        self._hs = hs_module = highspy                     # the module the kept model was made with
+        if hs_module is None:
             return
-        inf = _highs.kHighsInf
-        hs = _highs._Highs()
+        inf = hs_module.kHighsInf
+        hs = hs_module.Highs()
         hs.setOptionValue("output_flag", False)
-        lp = _highs.HighsLp()
+        lp = hs_module.HighsLp()
         lp.num_col_ = n
         lp.num_row_ = m
         lp.a_matrix_.num_col_ = n
         lp.a_matrix_.num_row_ = m
-        lp.a_matrix_.format_ = _highs.MatrixFormat.kColwise
+        lp.a_matrix_.format_ = hs_module.MatrixFormat.kColwise
         lp.a_matrix_.start_ = np.arange(0, m * n + 1, m, dtype=np.int32)
         lp.a_matrix_.index_ = np.tile(np.arange(m, dtype=np.int32), n)
         lp.a_matrix_.value_ = np.ascontiguousarray(self.A.T).ravel()
@@ -98,31 +107,39 @@ class _WarmLP:
         lp.col_upper_ = np.where(np.isfinite(self.upper), self.upper, inf)
         lp.row_lower_ = np.full(m, -inf)
         lp.row_upper_ = self.r
-        if hs.passModel(lp) != _highs.HighsStatus.kError:
+        if hs.passModel(lp) != hs_module.HighsStatus.kError:
             self._h = hs
 
     def solve(self, cost, cols, values):
         """Solve with the cost ``cost`` (all columns) and the columns ``cols`` fixed at ``values``."""
         cost = np.asarray(cost, dtype=float)
         values = np.asarray(values, dtype=float)
-        if self._h is not None:
-            h = self._h
-            n = len(cost)
-            h.changeColsCost(n, np.arange(n, dtype=np.int32), cost)
-            if len(cols):
-                h.changeColsBounds(len(cols), np.asarray(cols, dtype=np.int32), values, values)
-            run = h.run()
-            status = h.getModelStatus()
-            S = _highs.HighsModelStatus
-            if run != _highs.HighsStatus.kError:
-                if status == S.kOptimal:
-                    sol = h.getSolution()
-                    return 0, np.array(sol.col_value, dtype=float), np.array(sol.row_dual, dtype=float)
-                if status == S.kInfeasible:
-                    return 2, None, None
-                if status == S.kUnbounded:
-                    return 3, None, None
-            h.clearSolver()
+        out = None if self._h is None else self._solve_kept(cost, cols, values)
+        return self._solve_fresh(cost, cols, values) if out is None else out
+
+    def _solve_kept(self, cost, cols, values):
+        """The kept model's answer, or None when it gives none of optimal, infeasible, unbounded."""
+        h = self._h
+        n = len(cost)
+        h.changeColsCost(n, np.arange(n, dtype=np.int32), cost)
+        if len(cols):
+            h.changeColsBounds(len(cols), np.asarray(cols, dtype=np.int32), values, values)
+        run = h.run()
+        status = h.getModelStatus()
+        S = self._hs.HighsModelStatus
+        if run != self._hs.HighsStatus.kError:
+            if status == S.kOptimal:
+                sol = h.getSolution()
+                return 0, np.array(sol.col_value, dtype=float), np.array(sol.row_dual, dtype=float)
+            if status == S.kInfeasible:
+                return 2, None, None
+            if status == S.kUnbounded:
+                return 3, None, None
+        h.clearSolver()                                    # the next call starts afresh
+        return None
+
+    def _solve_fresh(self, cost, cols, values):
+        self.fresh_solves += 1
         lower, upper = self.lower.copy(), self.upper.copy()
         lower[cols] = values
         upper[cols] = values
@@ -143,11 +160,12 @@ def _lowered_rows(problem):
 class WarmFeasibility:
     """The k = 0 problem with a faster float ``plan_at`` for the offset search
     (:func:`.region.choose_offsets`): the LP of :meth:`~.initial.InitialProblem.plan_at` as one
-    HiGHS model in ``(p, z)`` kept between calls, ``z`` fixed by its column bounds (about 7 times
-    faster on the manipulator's 250 rows).  Its verdicts near ``F``'s boundary may differ from a
-    fresh solve within HiGHS's tolerances, which the final rigorous check
-    (:func:`.region.certify_region`, to be run with the original problem) absorbs.  ``rows``,
-    ``mu`` and every other attribute are the wrapped problem's."""
+    HiGHS model in ``(p, z)`` kept between calls, ``z`` fixed by its column bounds (about ten
+    times faster than a fresh solve on the manipulator's 250 rows).  Its verdicts near ``F``'s
+    boundary may differ from a fresh solve within HiGHS's tolerances; it only proposes: the
+    rigorous check (:func:`.region.certify_region`) runs with the original problem, and
+    :func:`.region.region_and_plans` never hands it this oracle.  ``rows``, ``mu`` and every
+    other attribute are the wrapped problem's."""
 
     def __init__(self, problem):
         self.problem = problem
@@ -263,7 +281,7 @@ def adapted_directions(problem, z_half, e_fn=None, max_rows=None, max_vertices=M
     n = len(z_half)
     max_rows = MAX_ROWS_PER_DIM * n if max_rows is None else int(max_rows)
     e_fn = (lambda D: np.zeros(len(D))) if e_fn is None else e_fn
-    scale = np.ones(n)
+    scale = np.array([_pow2(v) for v in z_half])          # the coordinates' scales, powers of two
     shape = FShape(problem)
     axis = _region.directions(z_half)[:2 * n]
     s_axis = shape.supports(axis)
