@@ -351,39 +351,83 @@ def region_g(d, samples, seed=0):
     return g(p), g(centre - half), g(centre + half), p * box
 
 
-def feasible_start_volume(d, samples, seed=1):
-    """A float estimate of vol{x₀ : T(x₀ + e) ∈ F for every vertex e of E} (F the feasible set of
-    the design's most constrained k = 0 QP, its own initial input boxes), by Monte Carlo over the
-    hull of Ω: the set the region is measured against (region_over_F)."""
+def region_over_F(d, samples, seed=1):
+    """``(ratio, lo, hi, region_hits, F_hits)``: vol(𝒳0) over vol{x₀ : T(x₀ + e) ∈ F at e = 0 and
+    every vertex of E} (F the feasible set of the design's most constrained k = 0 QP, its own
+    initial input boxes), both counted on the **same** uniform samples of a box that holds both
+    sets — the closed-form T⁻¹ of F's box hull (float LPs) widened by E, inside hull Ω (hull Ω
+    without a closed form) — so the ratio is the fraction of the F-set's samples that are
+    certified starts, with a 95 % (Wilson) interval.  𝒳0 by the rigorous membership
+    (``Design.covers``, tried only where the float test of T(x) against Z0's rows passes with a
+    margin; undecided points count as outside), the F-set by float LPs (warm HiGHS,
+    :class:`~verifiedrmpc.rmpc.region_shape.WarmFeasibility`).  The former estimate (the two
+    volumes from separate samples of hull Ω, about 1 % of which lie in the F-set) scattered by
+    tens of percent and gave ratios above 1."""
     import itertools
+    from verifiedrmpc.reach.model import set_box
     from verifiedrmpc.rmpc.initial import initial_problem
+    from verifiedrmpc.rmpc.region_shape import FShape, WarmFeasibility
     c, s = d.controller, d.sets
+    if not d.ok or s.get("Z0") is None:
+        return 0.0, 0.0, 0.0, 0, 0
     Zl = (list(s["Z"].lower), list(s["Z"].upper))
     Vl = (list(s["V_inner_global"].lower), list(s["V_inner_global"].upper))
     boxes = (c.get("initial_input_boxes") or {}).get("boxes") or None
     Vs = None if not boxes else [(list(a), list(b)) for a, b in boxes]
     prob = initial_problem("tube", d.data, c, d.glob, Zl, Vl, s["P_f"], Vs, g_S=c["tube"]["g_S"], tV=c["tube"]["tV"])
+    n = d.model.n
     om = s["Omega"]
     lo, hi = np.asarray(om.lower, dtype=float), np.asarray(om.upper, dtype=float)
-    E = np.array(list(itertools.product(*zip(d.model.E_lo, d.model.E_hi))))
+    E_lo, E_hi = np.asarray(d.model.E_lo, dtype=float), np.asarray(d.model.E_hi, dtype=float)
+    if d.model.T_inv is not None:
+        shape = FShape(prob)
+        eye = np.eye(n)
+        z_lo = [-shape.support(-eye[i])[0] for i in range(n)]
+        z_hi = [shape.support(eye[i])[0] for i in range(n)]
+        try:
+            a, b = d.model.T_inv.natural(z_lo, z_hi)
+        except vr.VerifiedRMPCError:                 # no enclosure of T⁻¹ there: hull Ω as it is
+            a, b = lo, hi
+        lo = np.maximum(lo, np.asarray(a, dtype=float) - E_hi)
+        hi = np.minimum(hi, np.asarray(b, dtype=float) - E_lo)
+    warm = WarmFeasibility(prob)
+    A, b0 = np.asarray(s["Z0"].A, dtype=float), np.asarray(s["Z0"].b, dtype=float)
+    E = [np.zeros(n)] + [np.array(v) for v in itertools.product(*zip(E_lo, E_hi))]
+    X_lo, X_hi = (np.asarray(v, dtype=float) for v in set_box(d.plant.sets["X"], "sets.X"))
     rng = np.random.default_rng(seed)
-    hits = 0
-    for _ in range(samples):
-        x = lo + (hi - lo) * rng.random(lo.size)
-        ok = True
-        for e in ([np.zeros(lo.size)] + list(E)):
-            zlo, zhi = d.model.T.natural(list(x + e), list(x + e))
-            if prob.plan_at(0.5 * (np.asarray(zlo) + np.asarray(zhi))) is None:
-                ok = False
+    pts = lo + (hi - lo) * rng.random((samples, n))
+
+    def mid_T(x):
+        t_lo, t_hi = d.model.T.batch(x, x, form="natural")
+        return 0.5 * (t_lo + t_hi)
+
+    shifted = [mid_T(pts + e) for e in E]
+    in_F = np.ones(samples, dtype=bool)
+    for k in range(samples):
+        for tz in shifted:
+            if warm.plan_at(tz[k]) is None:
+                in_F[k] = False
                 break
-        hits += ok
-    return hits / samples * float(np.prod(hi - lo))
+    near = np.all(shifted[0] @ A.T <= b0 + 1e-9 * (1.0 + np.abs(b0)), axis=1)
+    near &= np.all((pts >= X_lo) & (pts <= X_hi), axis=1)
+    in_region = np.zeros(samples, dtype=bool)
+    for k in np.flatnonzero(near):
+        in_region[k] = d.covers(pts[k])[0] == "certified start"
+    m, h = int(in_F.sum()), int(np.sum(in_region & in_F))
+    extra = int(np.sum(in_region & ~in_F))          # certified starts the float F-set misses
+    if m == 0:
+        return 0.0, 0.0, 0.0, int(in_region.sum()), 0
+    z = 1.96
+    p = h / m
+    centre = (p + z * z / (2 * m)) / (1 + z * z / m)
+    half = z * np.sqrt(p * (1 - p) / m + z * z / (4 * m * m)) / (1 + z * z / m)
+    return (h + extra) / m, centre - half, centre + half, int(in_region.sum()), m
 
 
 def bench_regions(quick=False):
     """certified_region_g (the default plant at its E), certified_region_g_E02 (E = 0.2 deg, Z
     searched), region_over_F (the default plant's region over the float estimate of the starts
-    whose every estimate has a feasible k = 0 QP)."""
+    whose every estimate has a feasible k = 0 QP, :func:`region_over_F`)."""
     samples = 1500 if quick else 6000
     out = {}
     d = design(manipulator_variant())
@@ -392,11 +436,12 @@ def bench_regions(quick=False):
                                                      f"({samples} samples, rigorous membership), 95 % interval "
                                                      f"[{glo:.4f}, {ghi:.4f}] of g; box X0 g {x0_g(d):.4f}; goal >= 0.13 "
                                                      "at E = 1 deg (aim 0.2)")
-    fvol = feasible_start_volume(d, 600 if quick else 3000)
-    ratio = vol / fvol if fvol > 0 else 0.0
-    out["region_over_F"] = metric(ratio, "", notes=f"vol 𝒳0 {vol:.4g} over the float estimate {fvol:.4g} of "
-                                                   "vol{x0 : T(x0 + e) ∈ F at e = 0 and every vertex of E} (Monte Carlo "
-                                                   "over hull Ω, the design's own k = 0 QP); goal >= 0.7")
+    ratio, rlo, rhi, hits, f_hits = region_over_F(d, 6000 if quick else 20000)
+    out["region_over_F"] = metric(ratio, "", notes=f"vol 𝒳0 over vol{{x0 : T(x0 + e) ∈ F at e = 0 and every vertex "
+                                                   f"of E}} (the design's own k = 0 QP, float LPs), both on the same "
+                                                   f"uniform samples of a box holding both ({f_hits} samples in the "
+                                                   f"F-set, {hits} certified starts), 95 % interval [{rlo:.3f}, "
+                                                   f"{rhi:.3f}]; goal >= 0.7")
     # Z searched, the file's Z one of the seeds (the search never returns less than a seed)
     ok, why, d2 = _design_passes(manipulator_variant(E_deg=0.2), z_candidates=[])
     g2, lo2, hi2, _ = region_g(d2, samples) if ok else (0.0, 0.0, 0.0, 0.0)
