@@ -128,7 +128,7 @@ def test_bare_command_prints_help_and_exits_2(capsys):
     captured = capsys.readouterr()
     assert captured.out.startswith("usage: verifiedrmpc") and "derive" in captured.out and "plants" in captured.out
     assert captured.err == ("verifiedrmpc: error: no command given (expected one of plants, derive, simulate, certify, "
-                            "tune, recheck; see the help above)\n")
+                            "tune, recheck, covers; see the help above)\n")
 
 
 def test_version(capsys):

@@ -153,14 +153,14 @@ def test_worked_example_is_certified_with_the_numbers_the_page_quotes(tmp_path, 
     campaign = cert["campaign"]
     assert campaign["strategies"] == ["uniform", "vertex", "bang-bang", "bias", "adversarial"]
     assert (campaign["qp_solves"], campaign["infeasible"], campaign["fallbacks"]) == (150, 0, 0)
-    assert campaign["stability_entry_steps"] == [6, 7, 1, 6, 3]
+    assert campaign["stability_entry_steps"] == [6, 7, 1, 0, 10]
     for key in ("state_violations", "input_violations", "lemma3_violations", "nesting_violations",
                 "recursive_feasibility_violations", "stability_violations"):
         assert campaign[key] == 0, key
     html = html_path.read_text(encoding="utf-8")
     assert "<strong>Certified</strong> under the paper" in html
     # the page quotes these very numbers
-    for quoted in ("0.5980120999738574", "0.006802171396612964", "[-2.367957322529429]", "[6, 7, 1, 6, 3]",
+    for quoted in ("0.5980120999738574", "0.006802171396612964", "[-2.367957322529429]", "[6, 7, 1, 0, 10]",
                    "150 QP solves", "radius 0.176", "slack 0.337"):
         assert quoted in EXAMPLE, quoted
 
@@ -190,9 +190,10 @@ def test_tripled_estimation_error_is_certified_under_the_tube_scheme_as_the_page
     assert d.ok, d.reasons
     assert _row(d.margins, "z1 <= 0.6877")["S"] == pytest.approx(0.0599, abs=5e-4)
     assert _row(d.margins, "z2 <= 0.598")["S"] == pytest.approx(0.156, abs=5e-4)
-    assert d.sets["X0"].upper == pytest.approx([0.480, 0.412], abs=5e-4)
+    assert d.sets["X0"].upper == pytest.approx([0.472, 0.354], abs=5e-4)
+    assert len(d.sets["Z0"].exact_vertices) == 6
     flat = " ".join(EXAMPLE.split())
-    assert "certified X0 is `±(0.480, 0.412)`" in flat and "S takes 0.0599 of `z₁` and 0.156 of `z₂`" in flat
+    assert "X0, is `±(0.472, 0.354)`" in flat and "Z0 a polygon of 6 vertices" in flat and "S takes 0.0599 of `z₁` and 0.156 of `z₂`" in flat
 
 
 @pytest.mark.parametrize("e, status", [("0.015", "ok"), ("0.02", "ok"), ("0.025", "refused")])

@@ -224,8 +224,8 @@ def test_the_certificate_holds_the_designs_doubles_not_rounded_copies(cert):
     _same(back["sets"]["S"]["b"], [float(v) for v in d.sets["S"].b], "sets.S.b")
     _same(back["sets"]["P_f"]["b"], [float(v) for v in d.sets["P_f"].b], "sets.P_f.b")
     _same(back["controller"]["K"], np.asarray(d.controller["K"], dtype=float).tolist(), "controller.K")
-    # a float that needs all 17 digits survives (Z's half-widths do: the search's doubles)
-    k = back["sets"]["Z"]["upper"][0]
+    # a float that needs all 17 digits survives (X0's half-widths do: the bisection's doubles)
+    k = back["sets"]["X0"]["upper"][0]
     assert len(repr(k).lstrip("-").replace(".", "").lstrip("0")) >= 16 and float(f"{k:.15g}") != k
 
 
@@ -273,8 +273,8 @@ def test_plant_hash_is_of_the_file_text_and_changes_with_one_character(tmp_path)
     assert p["plant_source"] == str(path)
     assert p["seed"] == 7 and p["command"] == ["cmd"]
     edited = tmp_path / "edited.toml"
-    assert "E is 0.75 degree" in text
-    edited.write_text(text.replace("E is 0.75 degree", "E is 0.75 degrees"), encoding="utf-8")   # a comment-only edit
+    assert "E is 1 degree" in text
+    edited.write_text(text.replace("E is 1 degree", "E is 1 degrees"), encoding="utf-8")   # a comment-only edit
     assert provenance(load_plant(str(edited)), "fast", 7, ["cmd"])["plant_sha256"] != p["plant_sha256"]
 
 

@@ -143,7 +143,7 @@ def test_a_summary_is_a_pure_function_of_its_spec(manipulator, in_process):
     expected = dict(in_process.summaries[4])
     expected.pop("timing")
     assert again == expected
-    assert again["strategy"] == STRATEGIES[4] and again["x0_kind"] == KINDS[1]
+    assert again["strategy"] == STRATEGIES[4] and again["x0_kind"] == KINDS[4 % len(KINDS)]
     assert np.all(np.asarray(again["x0"]) >= manipulator.sets["X0"].lower)
     assert np.all(np.asarray(again["x0"]) <= manipulator.sets["X0"].upper)
 
