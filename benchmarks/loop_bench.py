@@ -280,17 +280,30 @@ def _design_passes(plant, z_candidates=None):
     return not bad, ", ".join(bad), d
 
 
-def _envelope(name, quick):
-    """Largest uniform E (bisection on [0, 1] deg) for which the design of ``name`` (its tau, N,
+def _envelope(name, quick, top=1.0):
+    """Largest uniform E (bisection on [0, top] deg) for which the design of ``name`` (its tau, N,
     Q, R, K; Z searched, seeded with the file's Z and the last Z the bracket certified) passes
-    every rigorous claim of the design stage."""
+    every rigorous claim of the design stage.  The plant file's own E, when it passes, is the
+    bracket's lower end (its design seeds the next)."""
     from verifiedrmpc.rmpc.zsearch import seed_half_widths
-    lo, hi = 0.0, 1.0
+    lo, hi = 0.0, top
     ok_hi, _, _ = _design_passes(manipulator_variant(E_deg=hi, name=name), z_candidates=[])
     if ok_hi:
-        return hi, "passes at 1 deg (the top of the bracket)"
+        return hi, f"passes at {top:g} deg (the top of the bracket)"
     log, last = [], []
-    for _ in range(4 if quick else 6):
+    from verifiedrmpc.plant import load_plant
+    E = load_plant(name).sets["E"]
+    own = float(np.degrees(float(sympy.sympify(E.upper[0])))) if hasattr(E, "upper") else None
+    if own is not None and 0.0 < own < top:
+        ok, why, d = _design_passes(manipulator_variant(E_deg=own, name=name), z_candidates=[])
+        log.append(f"{own:.4g} (the file's): {'pass' if ok else 'refused (' + why[:60] + ')'}")
+        if ok:
+            lo = own
+            Z = d.sets["Z"]
+            last = [(f"certified at {own:.4g} deg", seed_half_widths(Z.lower, Z.upper))]
+        else:
+            hi = own
+    for _ in range(4 if quick else 5):
         mid = 0.5 * (lo + hi)
         ok, why, d = _design_passes(manipulator_variant(E_deg=mid, name=name), z_candidates=last)
         log.append(f"{mid:.4g}: {'pass' if ok else 'refused (' + why[:60] + ')'}")
@@ -303,14 +316,14 @@ def _envelope(name, quick):
 
 def bench_envelope(quick=False):
     """certified_E_max_deg(_tube, _paper): the certifiable envelope of each scheme's manipulator."""
-    e_t, note_t = _envelope("manipulator", quick)
+    e_t, note_t = _envelope("manipulator", quick, top=2.0)
     e_p, note_p = _envelope("manipulator-paper-scheme", quick)
     common = ("largest uniform E (bisection, the plant file's tau, N, Q, R, K; Z searched, seeded with the file's Z "
               "and the last certified Z) for which the design "
               "passes every rigorous claim of the design stage; ")
     return {"certified_E_max_deg": metric(e_t, "deg", notes="= certified_E_max_deg_tube (the default plant)"),
             "certified_E_max_deg_tube": metric(e_t, "deg", notes="manipulator (tube scheme): " + common + note_t
-                                               + "; goal >= 0.75 (aim 1.0)"),
+                                               + "; goal >= 1.1 (aim 1.5)"),
             "certified_E_max_deg_paper": metric(e_p, "deg", notes="manipulator-paper-scheme: " + common + note_p)}
 
 
