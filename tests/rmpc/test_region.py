@@ -227,3 +227,29 @@ def test_the_tables_are_used_for_a_start_of_the_region_outside_the_box():
     ctrl.reset()
     ctrl.step(outside[0])
     assert ctrl.from_x0 is True and ctrl.V_init
+
+
+def test_region_score_is_the_log_volume_ratio_of_a_brute_force_grid():
+    """example2d (2 states): the Monte Carlo score against the area of the region counted on a
+    fine grid of the hull with the same rigorous membership; deterministic; -inf without a
+    region; a region cut down scores lower."""
+    import copy
+    from tests.conftest import design_of
+    from verifiedrmpc.reach.model import set_box
+    from verifiedrmpc.sets import HPolytope
+    d = design_of("example2d")
+    X = d.plant.sets["X"]
+    got = R.region_score(d.model, d.sets, X)
+    assert got == R.region_score(d.model, d.sets, X)                 # seeded
+    hull = d.sets["X0_hull"]
+    lo, hi = np.asarray(hull.lower, dtype=float), np.asarray(hull.upper, dtype=float)
+    m = 120
+    xs = [lo + (hi - lo) * (np.array([i, j]) + 0.5) / m for i in range(m) for j in range(m)]
+    hits = sum(R.membership(d.model, d.sets["Z0"].A, d.sets["Z0"].b, X, x)[0] == "certified" for x in xs)
+    X_lo, X_hi = (np.asarray(v, dtype=float) for v in set_box(X, "sets.X"))
+    ref = (np.log(hits / m ** 2) + np.sum(np.log(hi - lo)) - np.sum(np.log(X_hi - X_lo))) / 2
+    assert abs(got - ref) < 0.03, (got, ref)                         # ≈ 6 % of volume, 4 sigma at 2000 samples
+    assert R.region_score(d.model, {k: v for k, v in d.sets.items() if k != "Z0"}, X) == -np.inf
+    cut = copy.copy(d.sets)
+    cut["Z0"] = HPolytope(d.sets["Z0"].A, 0.5 * np.asarray(d.sets["Z0"].b))
+    assert R.region_score(d.model, cut, X) < got - 0.5 * np.log(2) / 2

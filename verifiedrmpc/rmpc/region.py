@@ -49,7 +49,7 @@ from .terminal import check_result
 from .zsearch import box_lists
 
 __all__ = ["directions", "exact_vertices", "float_vertices", "error_offsets", "Region", "choose_offsets",
-           "certify_region", "membership", "polytope_volume", "region_and_plans", "largest_box_inside",
+           "certify_region", "membership", "polytope_volume", "region_score", "region_and_plans", "largest_box_inside",
            "verify_region", "stage_region", "interval_dot_upper", "region_box", "region_initial_feasibility"]
 
 #: bits of the dyadic grid the offsets of Z0 are rounded down to (relative to Z's scale)
@@ -637,3 +637,30 @@ def covers(model, sets, X_spec, x):
     slack = [min(v - float(a), float(b) - v) for v, a, b in zip(x, X0.lower, X0.upper)]
     i = int(np.argmin(slack))
     return ("certified start" if slack[i] >= 0 else "not certified"), float(slack[i]), i
+
+
+#: samples of :func:`region_score` (a 95 % interval of about ±1 % of g for a region filling a
+#: tenth of its hull)
+REGION_SCORE_SAMPLES = 2000
+
+
+def region_score(model, sets, X_spec, samples=REGION_SCORE_SAMPLES, seed=0):
+    """``(1/n) log(vol 𝒳0 / vol X)``: the log geometric mean of the region's volume-equivalent
+    half-widths relative to X's, the scale on which a box X0 scores ``mean log(X0 / X)``.
+
+    vol 𝒳0 is estimated by Monte Carlo (``samples`` uniform points of ``X0_hull``, seeded) with
+    the rigorous :func:`membership` (undecided points count as outside).  A float score that ranks
+    designs (``tune``'s finalists); it certifies nothing.  ``-inf`` without a region or when no
+    sample is certified."""
+    from ..reach.model import set_box
+    Z0, hull = sets.get("Z0"), sets.get("X0_hull")
+    if Z0 is None or hull is None:
+        return -math.inf
+    lo, hi = np.asarray(hull.lower, dtype=float), np.asarray(hull.upper, dtype=float)
+    rng = np.random.default_rng(seed)
+    hits = sum(membership(model, Z0.A, Z0.b, X_spec, lo + (hi - lo) * rng.random(lo.size))[0] == "certified"
+               for _ in range(samples))
+    if hits == 0:
+        return -math.inf
+    X_lo, X_hi = (np.asarray(v, dtype=float) for v in set_box(X_spec, "sets.X"))
+    return float((math.log(hits / samples) + np.sum(np.log(hi - lo)) - np.sum(np.log(X_hi - X_lo))) / lo.size)

@@ -19,8 +19,9 @@ sampled-data mismatch) against the horizon time ``N τ``.
 3. The best few screened candidates over all configurations
    (:data:`~.tolerances.TUNE_FINALISTS`) get the full rigorous design (:func:`.offline.design`),
    with its own search for Z (seeded with the Z of the best finalist so far: a later finalist's
-   search scores that Z too).  The result is the certified design with the largest X0, else the
-   refused one with the best margin table, and what blocks it (:func:`blocking_rows`).
+   search scores that Z too).  The result is the certified design with the largest certified
+   start (under the tube scheme the region's volume, :func:`.region.region_score`; else the box
+   X0's), else the refused one with the best margin table, and what blocks it (:func:`blocking_rows`).
 
 Every figure the output reports comes from the rigorous design; ``time_s`` and a time budget
 (``budget_s``: screening stops, the finalists still get their designs) bound the work.
@@ -188,8 +189,8 @@ def tune(plant, candidates=32, seed=0, progress=None, budget_s=None, finalists=T
     -------
     dict
         ``Q`` (diagonal weights), ``K``, ``scheme``, ``tau``, ``N``, ``status`` and ``reasons`` of
-        the final rigorous design, ``score`` (log geometric mean of its X0 relative to X, ``-inf``
-        without one), ``worst_slack_fraction`` of its margin table, ``design``, ``blocking``
+        the final rigorous design, ``score`` (``(1/n) log`` of its certified start's volume over X's: the
+        region's, else the box X0's; ``-inf`` without one), ``worst_slack_fraction`` of its margin table, ``design``, ``blocking``
         (:func:`blocking_rows` of a refused design), ``configurations`` (what each was found to
         admit, or why it could not be screened), ``screened`` and ``time_s``.
     """
@@ -259,7 +260,7 @@ def tune(plant, candidates=32, seed=0, progress=None, budget_s=None, finalists=T
             failed = confirm(d)
             if failed:
                 status, reasons = "refused", reasons + failed
-        sc = _x0_score(plant, d.sets.get("X0")) if status == "ok" else -np.inf
+        sc = _design_score(plant, d) if status == "ok" else -np.inf
         entry = {"Q": [float(f"{10.0 ** v:.6g}") for v in q], "K": np.asarray(K).tolist(), "scheme": cfg.plant.scheme,
                  "tau": cfg.plant.tau, "N": cfg.plant.N, "status": status, "reasons": reasons, "score": sc,
                  "worst_slack_fraction": worst_fraction(d.margins) if d.margins else -np.inf, "design": d}
@@ -290,6 +291,15 @@ def _previous_z(plant, out):
     from .zsearch import seed_half_widths
     Z = out["design"].sets["Z"]
     return [("previous finalist", seed_half_widths(Z.lower, Z.upper))]
+
+
+def _design_score(plant, d):
+    """A finalist's score: the certified start region's (:func:`.region.region_score`) when the
+    design has one, else its box X0's; both ``(1/n) log(vol / vol X)``."""
+    if d.sets.get("Z0") is not None:
+        from .region import region_score
+        return region_score(d.model, d.sets, plant.sets["X"])
+    return _x0_score(plant, d.sets.get("X0"))
 
 
 def _x0_score(plant, X0):
@@ -381,10 +391,14 @@ def controller_block(plant, result):
         E = d.sets["E"]
         lines.append("# certified for the plant's E: half-widths [" + ", ".join(
             f"{max(-float(a), float(b)):.4g}" for a, b in zip(E.lower, E.upper)) + "]")
+    score = (f" (geometric mean {np.exp(result['score']):.4g} of X's)" if np.isfinite(result["score"]) else "")
+    if d is not None and d.sets.get("Z0") is not None:
+        lines.append(f"# certified start region {{x in X : T(x) in Z0}}: Z0 with {len(d.sets['Z0'].b)} rows; "
+                     f"volume-equivalent half-widths{score}")
+        score = ""
     if d is not None and d.sets.get("X0") is not None:
         X0 = d.sets["X0"]
-        lines.append("# certified X0 half-widths: [" + ", ".join(f"{float(v):.4g}" for v in X0.upper) + "]"
-                     + (f" (geometric mean {np.exp(result['score']):.4g} of X's)" if np.isfinite(result["score"]) else ""))
+        lines.append("# certified X0 half-widths: [" + ", ".join(f"{float(v):.4g}" for v in X0.upper) + "]" + score)
     if result.get("status") != "ok":
         lines += [f"# refused: {r}" for r in result.get("reasons", [])]
         lines += [f"# blocking row {b['row']}: {b['hint']}" for b in result.get("blocking", [])]
