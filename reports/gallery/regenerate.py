@@ -15,7 +15,9 @@ It writes ``reports/gallery/summary.json`` (every exit status, time and verdict)
 with 0 or 1 (a refusal is a result) and 1 when any exited with 2 or 3 (a crash or a usage error on
 a valid file: a defect of the tool).  Names restrict the run to those plants (the table keeps the
 others' last rows); ``--reuse-tune`` keeps each plant's last tuned file and tune record and runs
-the other commands again.  It takes about an hour on two cores.
+the other commands again; ``--table-only`` rewrites the table (and the summary's rows) from the
+committed summary and certificates without running anything.  It takes about an hour on two
+cores.
 """
 
 import json
@@ -97,6 +99,17 @@ def _relative_gm(inner, outer):
     return math.exp(sum(math.log(r) for r in ratios) / len(ratios)) if all(r > 0 for r in ratios) else 0.0
 
 
+def _region_relative(cert):
+    """The start region's volume-equivalent width relative to X's, (vol 𝒳0 / vol X)^(1/n), from
+    the report's Monte Carlo estimate (``regions.region_volume``); None without a region."""
+    est = ((cert.get("regions") or {}).get("region_volume") or {}).get("estimate")
+    X = cert["sets"]["X"]
+    if not est or "lower" not in X:
+        return None
+    widths = [b - a for a, b in zip(X["lower"], X["upper"])]
+    return (est / math.prod(widths)) ** (1.0 / len(widths))
+
+
 def certificate_row(path):
     """What the table shows of one certificate."""
     with open(path, encoding="utf-8") as fh:
@@ -111,6 +124,7 @@ def certificate_row(path):
         "N": cert["controller"].get("N"),
         "E_rel": _relative_gm(sets["E"], sets["X"]),
         "X0_rel": _relative_gm(x0, sets["X"]) if isinstance(x0, dict) and "lower" in x0 else None,
+        "region_rel": _region_relative(cert),
         "design_s": cert["timing"].get("design_s"),
         "total_s": cert["timing"].get("total_s"),
         "reasons": design.get("reasons", []),
@@ -170,8 +184,8 @@ def _why(row):
 
 def table(entries):
     """The Markdown table of the gallery."""
-    lines = ["| plant | n / m | configuration | scheme | E / X | X0 / X | design s | certify s | verdict and why |",
-             "|---|---|---|---|---|---|---|---|---|"]
+    lines = ["| plant | n / m | configuration | scheme | E / X | X0 / X | 𝒳0 / X | design s | certify s | verdict and why |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for e in entries:
         nm = e.get("dims", "")
         for key, label in (("as_written", "as written"), ("tuned", "tuned")):
@@ -181,15 +195,16 @@ def table(entries):
                 c = e["commands"].get(cmd, {})
                 if key == "tuned" and c.get("exit") == 1:
                     why = "tune found no certifiable configuration: " + " ".join(c.get("summary", [])[:2])
-                    lines.append(f"| {e['name']} | {nm} | tuned | — | — | — | — | {c.get('s', '—')} | refused: {why} |")
+                    lines.append(f"| {e['name']} | {nm} | tuned | — | — | — | — | — | {c.get('s', '—')} | refused: {why} |")
                 elif c:
-                    lines.append(f"| {e['name']} | {nm} | {label} | — | — | — | — | — | exit {c.get('exit')}: "
+                    lines.append(f"| {e['name']} | {nm} | {label} | — | — | — | — | — | — | exit {c.get('exit')}: "
                                  f"{c.get('stderr', '')[-160:]} |")
                 continue
             secs = e["commands"]["certify" if key == "as_written" else "certify_tuned"]["s"]
             tune_s = f" (tune {e['commands']['tune']['s']:.0f} s)" if key == "tuned" else ""
             lines.append(f"| {e['name']} | {nm} | {label}{tune_s}: τ = {row['tau']}, N = {row['N']} | {row['scheme']} | "
                          f"{_pct(row['E_rel'])} | {_pct(row['X0_rel']) if row['verdict'] == 'certified' else '—'} | "
+                         f"{_pct(row.get('region_rel')) if row['verdict'] == 'certified' else '—'} | "
                          f"{row['design_s']:.0f} | {secs:.0f} | **{row['verdict']}**: {_why(row)} |")
     return "\n".join(lines)
 
@@ -206,6 +221,18 @@ def write_doc(entries):
 def main(argv=None):
     names = list(sys.argv[1:] if argv is None else argv)
     reuse = "--reuse-tune" in names
+    if "--table-only" in names:           # the table again from the committed summary and certificates
+        with open(SUMMARY, encoding="utf-8") as fh:
+            entries = json.load(fh)
+        for e in entries:
+            base = os.path.join(ROOT, "reports", "gallery", e["name"])
+            for key, suffix in (("as_written", ""), ("tuned", "-tuned")):
+                if e.get(key) is not None:
+                    e[key] = certificate_row(base + suffix + ".json")
+        with open(SUMMARY, "w", encoding="utf-8") as fh:
+            json.dump(entries, fh, indent=1)
+        write_doc(entries)
+        return 0
     names = [n for n in names if n != "--reuse-tune"]
     previous = {}
     if os.path.exists(SUMMARY):
