@@ -30,7 +30,9 @@ def main(argv=None, out=None):
     print(recheck_text(results), file=out)
     stated = [r for r in results if r["stated"] == "pass"]
     ok = sum(r["status"] == "confirmed" for r in stated)
-    print(f"re-checked independently: {ok}/{len(stated)} of the claims the certificate passes confirmed", file=out)
+    others = [r["id"] for r in results if r["stated"] is None and r["status"] in ("refuted", "not confirmed")]
+    print(f"re-checked independently: {ok}/{len(stated)} of the claims the certificate passes confirmed"
+          + (f"; not confirmed or refuted besides: {', '.join(others)}" if others else ""), file=out)
     return 0 if passed(results, cert) else 1
 
 

@@ -212,8 +212,22 @@ def cp_invariant(ctx):
     st, d3, m3 = _rows_hold(v_rows, in_v, "K P_f ⊆ V_inner_global ⊖ K(S ⊕ Ẽ_max)")
     if st != CONFIRMED:
         return st, d3
+    # the online QP's terminal step meets the rows the certificate states (controller.tube): P_f
+    # inside z <= g_S and K P_f inside V_inner_global tightened by tV, or the shifted candidate
+    # of Theorem 1 would not be a plan of the QP the controller solves
+    tube = ctx.ctrl.get("tube") or {}
+    if tube.get("g_S") is None or tube.get("tV") is None:
+        return NOT, "the certificate gives no tube rows g_S, tV (the online QP's rows)"
+    g_S, tV = vec(tube["g_S"]), vec(tube["tV"])
+    online = [(z_rows[k][0], g_S[k]) for k in range(2 * n)]
+    k_rows = [([K[i][j] for j in range(n)], V[1][i] - tV[i]) for i in range(m)]
+    k_rows += [([-K[i][j] for j in range(n)], -V[0][i] - tV[m + i]) for i in range(m)]
+    st, d4, m4 = _rows_hold(online + k_rows, P.support, "P_f inside the stated rows g_S and K P_f inside "
+                                                        "V_inner_global tightened by the stated tV")
+    if st != CONFIRMED:
+        return st, d4
     return CONFIRMED, (f"{d1} ({len(P.H)} rows, smallest margin {fmt(m1)}); {d2} (smallest {fmt(m2)}); "
-                       f"{d3} (smallest {fmt(m3)}), exact")
+                       f"{d3} (smallest {fmt(m3)}); {d4} (smallest {fmt(m4)}), exact")
 
 
 
@@ -289,8 +303,8 @@ def _replay_plans(ctx, plans, verts, steps, slacks, terminal, P, loose=None):
                 proven = lows is not None and min(lows) < 0
                 return (REFUTED if proven else NOT), (
                     f"the plan at the vertex {[fmt(v) for v in z0]} violates a row of step {j} by {fmt(-low)} "
-                    + ("(exact)" if proven else "(against rows formed with upper bounds of support LPs: not a "
-                                                "refutation)"))
+                    + ("(exact)" if proven else "(against rows formed with upper bounds of support LPs, or the "
+                                                "online rows the certificate states: not a refutation)"))
             z = [a + b for a, b in zip(matvec(A, z), matvec(B, plan[j]))]
         end = terminal(z, plan)
         for row, b in zip(P.H, P.h):
@@ -378,6 +392,26 @@ def tube_rows(ctx, S, Et, K, lower=False):
     return hs_hi, hs_lo, t_hi, t_lo
 
 
+def stated_tube_rows(ctx):
+    """The online QP's rows as the certificate states them (``controller.tube``: ``z_i <= g_S[i]``,
+    ``−z_i <= g_S[n+i]``; after ``j = 0`` the input box ``V_j`` tightened by ``tV``, ``v_i <= V_j,hi −
+    tV[i]``, ``−v_i <= −V_j,lo − tV[m+i]``; ``v <= g_V`` rows when stated) as
+    ``online(j, z, v, V_j) -> slacks``.  ``stated_fields`` shows them at most as loose as the sets
+    allow; here the plans must meet them too, or the controller described would never find them."""
+    tube = ctx.ctrl.get("tube") or {}
+    if tube.get("g_S") is None or tube.get("tV") is None:
+        return None
+    n, m = ctx.n, len(ctx.plant.inputs)
+    g_S, tV = vec(tube["g_S"]), vec(tube["tV"])
+
+    def online(j, z, v, Vj):
+        out = [g_S[i] - z[i] for i in range(n)] + [g_S[n + i] + z[i] for i in range(n)]
+        if j > 0:
+            out += [Vj[1][i] - tV[i] - v[i] for i in range(m)] + [v[i] - Vj[0][i] + tV[m + i] for i in range(m)]
+        return out
+    return online
+
+
 def initial_feasibility(ctx):
     if ctx.scheme != "tube":
         return _paper_initial_feasibility(ctx)
@@ -402,8 +436,11 @@ def initial_feasibility(ctx):
     if rows is None:
         return NOT, "a support of S or K S could not be bounded"
     boxes = [(vec(lo), vec(hi)) for lo, hi in (ctx.ctrl.get("initial_input_boxes") or {}).get("boxes") or []]
+    stated = stated_tube_rows(ctx)
 
-    def slacks_of(r):
+    def slacks_of(r, online=None):
+        """The rows at step j formed from the supports ``r``; with ``online`` (the stated rows the
+        controller's QP uses) also those: a plan the online QP could not return proves nothing."""
         if r is None:
             return None
         g_hi, g_lo, t_hi, t_lo = r
@@ -411,13 +448,16 @@ def initial_feasibility(ctx):
         def slacks(j, z, v):
             Vj = boxes[j] if j < len(boxes) else V
             vlo, vhi = (Vj if j == 0 else ([a + t for a, t in zip(Vj[0], t_lo)], [b - t for b, t in zip(Vj[1], t_hi)]))
-            return ([Z[1][i] - g_hi[i] - z[i] for i in range(n)] + [z[i] - Z[0][i] - g_lo[i] for i in range(n)] +
-                    [vhi[i] - v[i] for i in range(m)] + [v[i] - vlo[i] for i in range(m)])
+            out = ([Z[1][i] - g_hi[i] - z[i] for i in range(n)] + [z[i] - Z[0][i] - g_lo[i] for i in range(n)] +
+                   [vhi[i] - v[i] for i in range(m)] + [v[i] - vlo[i] for i in range(m)])
+            if online is not None:
+                out += online(j, z, v, Vj)
+            return out
         return slacks
 
     loose_rows = tube_rows(ctx, S, Et, K, lower=True)
     loose = slacks_of(loose_rows)
-    status, worst = _replay_plans(ctx, plans, verts, int(ctx.ctrl["N"]), slacks_of(rows), lambda z, plan: z, P,
+    status, worst = _replay_plans(ctx, plans, verts, int(ctx.ctrl["N"]), slacks_of(rows, stated), lambda z, plan: z, P,
                                   loose=loose if loose is not None else (lambda j, z, v: None))
     if status is not None:
         return status, worst

@@ -209,6 +209,18 @@ def region_points(ctx):
             by_vertex[_stored_vertices([p.get("vertex") or []], "controller.vertex_plans.vertex")[0]] = p
         except ValueError as exc:
             return None, None, (REFUTED, str(exc))
+    for w, p in by_vertex.items():
+        # the controller's k = 0 fallback combines the plans at their boxes' midpoints: each
+        # stated box must hold its vertex (exactly), or the combination rests on other points
+        box = p.get("box")
+        if box is not None:
+            try:
+                lo, hi = vec(box[0]), vec(box[1])
+            except (TypeError, ValueError, IndexError):
+                return None, None, (NOT, "controller.vertex_plans.box: not a pair of vectors")
+            if len(lo) != len(w) or len(hi) != len(w) or any(not (a <= v <= b) for a, v, b in zip(lo, w, hi)):
+                return None, None, (NOT, f"controller.vertex_plans.box: the box of the plan at "
+                                         f"{[float(v) for v in w]} does not contain its vertex")
     start = next(iter(by_vertex), None)
     if start is None or len(start) != ctx.n or not is_vertex(H, c, list(start)):
         return None, None, (NOT, "no stored plan sits at a vertex of P")

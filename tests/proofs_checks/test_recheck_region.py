@@ -133,3 +133,30 @@ def test_a_shrunk_x0_reach_is_not_confirmed(manipulator):
         X0_reach=[list(X0["lower"]), list(X0["upper"])]))
     status, detail = _status(c, ["x0_sound"])["x0_sound"]
     assert status != "confirmed", detail
+
+
+def test_online_rows_tighter_than_the_sets_are_not_confirmed(manipulator):
+    """The controller's QP uses the stated rows g_S, tV.  With g_S[1] = 0.10 the online QP has no
+    plan for an estimate with ẑ₁ > 0.10 (λ = 0 at k = 0 fixes z̄₀ = ẑ₀), and Z0 has such a vertex
+    (exact); with tV raised by 2 beyond V_inner_global the input rows after the table boxes are
+    empty (exact).  stated_fields accepts both (tighter rows are sound), so the plans must be
+    replayed against the stated rows: neither certificate may be confirmed."""
+    c = _edit(manipulator, lambda c: c["controller"]["tube"].__setitem__("g_S", [0.10] + c["controller"]["tube"]["g_S"][1:]))
+    assert max(w[0] for w in _stored(c)) > Fraction(1, 10)                        # the truth
+    got = _status(c, ["initial_feasibility", "cp_invariant"])
+    assert got["initial_feasibility"][0] == "not confirmed" and got["cp_invariant"][0] == "not confirmed", got
+    c = _edit(manipulator, lambda c: c["controller"]["tube"].update(tV=[t + 2 for t in c["controller"]["tube"]["tV"]]))
+    V = c["sets"]["V_inner_global"]
+    t = c["controller"]["tube"]["tV"]
+    assert Fraction(V["upper"][0]) - Fraction(t[0]) < Fraction(V["lower"][0]) + Fraction(t[1])   # the truth
+    got = _status(c, ["initial_feasibility", "cp_invariant"])
+    assert got["initial_feasibility"][0] == "not confirmed" and got["cp_invariant"][0] == "not confirmed", got
+
+
+def test_a_plan_box_that_misses_its_vertex_is_not_confirmed(manipulator):
+    """The k = 0 fallback combines the plans at their boxes' midpoints: boxes set to [0, 0]."""
+    def attack(c):
+        for p in c["controller"]["vertex_plans"]:
+            p["box"] = [[0.0] * 4, [0.0] * 4]
+    status, detail = _status(_edit(manipulator, attack), ["initial_feasibility"])["initial_feasibility"]
+    assert status == "not confirmed" and "does not contain its vertex" in detail, detail

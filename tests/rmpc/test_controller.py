@@ -77,7 +77,7 @@ def test_mimo_closed_loop_trajectories():
 
 
 def test_the_default_plant_in_closed_loop_under_the_tube_scheme():
-    """The default manipulator (tube scheme, E = 0.75°): the same checks on 40 runs x 25 steps
+    """The default manipulator (tube scheme, E = 1°): the same checks on 40 runs x 25 steps
     from corners, faces and the interior of X0, every strategy (the greedy worst case over the
     vertices of E against the next step's margins among them); the applied input is never
     outside U and every step had a verified input."""
