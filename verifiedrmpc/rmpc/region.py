@@ -143,14 +143,22 @@ class _Feasibility:
     def __init__(self, problem):
         self.problem = problem
         self.cache = {}
+        self.last_bad = None
 
     def point(self, z):
         key = tuple(np.round(np.asarray(z, dtype=float), 15))
         if key not in self.cache:
             self.cache[key] = self.problem.plan_at(z) is not None
+            if not self.cache[key]:
+                self.last_bad = np.asarray(z, dtype=float)
         return self.cache[key]
 
     def all(self, points):
+        """Every point feasible?  The points nearest the last infeasible one are tried first (a
+        search's trials fail where the last one failed), so a failing trial costs few LPs."""
+        if self.last_bad is not None and len(points) > 1:
+            pts = np.asarray(points, dtype=float)
+            points = pts[np.argsort(np.abs(pts - self.last_bad).sum(axis=1), kind="stable")]
         return all(self.point(z) for z in points)
 
 
@@ -365,6 +373,18 @@ def _axis_caps(D, Zlo, Zhi):
     return cap
 
 
+#: the rounds stop when the next round's X0_reach differs from this one's by at most this
+#: fraction of its width in every coordinate (its initial input boxes, so F, hardly change)
+REACH_SETTLED = 0.05
+
+
+def _settled(reach, nxt):
+    width = np.asarray(reach[1], dtype=float) - np.asarray(reach[0], dtype=float)
+    diff = np.maximum(np.abs(np.asarray(nxt[0], dtype=float) - np.asarray(reach[0], dtype=float)),
+                      np.abs(np.asarray(nxt[1], dtype=float) - np.asarray(reach[1], dtype=float)))
+    return bool(np.all(diff <= REACH_SETTLED * width))
+
+
 def region_and_plans(model, problem_for, omega, Z, E_tilde, r_bar, V_global, steps, preimage, progress=None):
     """The certified start region (module docstring): rounds of (initial input boxes on
     ``X0_reach``; offsets of Z0 for the most constrained QP with those boxes; the rigorous check;
@@ -423,6 +443,9 @@ def region_and_plans(model, problem_for, omega, Z, E_tilde, r_bar, V_global, ste
               [min(b_ * REGION_GROWTH, z) for b_, z in zip(hull[1], Zhi)])
         nxt = preimage(nz)
         if nxt is None:
+            break
+        if _settled(reach, nxt):
+            entry["next"] = "settled: the next X0_reach is within REACH_SETTLED of this one"
             break
         zbox, reach = nz, nxt
     return best, {"rounds": rounds, "directions": len(fixed) if best is None else len(best.D),
