@@ -46,6 +46,7 @@ import numpy as np
 import scipy.optimize
 
 from ..errors import VerifiedRMPCError
+from ..sets.lp import dense_lp
 from . import region as _region
 
 __all__ = ["WarmFeasibility", "FShape", "round_direction", "dyadic_bits", "adapted_directions",
@@ -82,7 +83,7 @@ class _WarmLP:
     def __init__(self, A, r, lower=None, upper=None):
         self.A = np.ascontiguousarray(A, dtype=float)
         self.r = np.asarray(r, dtype=float)
-        m, n = self.A.shape
+        n = self.A.shape[1]
         self.lower = np.full(n, -np.inf) if lower is None else np.asarray(lower, dtype=float)
         self.upper = np.full(n, np.inf) if upper is None else np.asarray(upper, dtype=float)
         self.fresh_solves = 0                              # calls decided by linprog (a count)
@@ -90,23 +91,9 @@ class _WarmLP:
         self._hs = hs_module = highspy                     # the module the kept model was made with
         if hs_module is None:
             return
-        inf = hs_module.kHighsInf
         hs = hs_module.Highs()
         hs.setOptionValue("output_flag", False)
-        lp = hs_module.HighsLp()
-        lp.num_col_ = n
-        lp.num_row_ = m
-        lp.a_matrix_.num_col_ = n
-        lp.a_matrix_.num_row_ = m
-        lp.a_matrix_.format_ = hs_module.MatrixFormat.kColwise
-        lp.a_matrix_.start_ = np.arange(0, m * n + 1, m, dtype=np.int32)
-        lp.a_matrix_.index_ = np.tile(np.arange(m, dtype=np.int32), n)
-        lp.a_matrix_.value_ = np.ascontiguousarray(self.A.T).ravel()
-        lp.col_cost_ = np.zeros(n)
-        lp.col_lower_ = np.where(np.isfinite(self.lower), self.lower, -inf)
-        lp.col_upper_ = np.where(np.isfinite(self.upper), self.upper, inf)
-        lp.row_lower_ = np.full(m, -inf)
-        lp.row_upper_ = self.r
+        lp = dense_lp(hs_module, self.A, self.r, np.zeros(n), self.lower, self.upper)
         if hs.passModel(lp) != hs_module.HighsStatus.kError:
             self._h = hs
 

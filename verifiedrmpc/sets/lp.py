@@ -131,6 +131,30 @@ except ImportError:                                        # pragma: no cover - 
     _highs = None
 
 
+def dense_lp(module, A, r, cost, lower, upper):
+    """``min costᵀ x`` over ``A x <= r`` and ``lower <= x <= upper`` (infinite sides as HiGHS's
+    infinity) as a ``HighsLp`` of ``module`` (SciPy's bundled HiGHS bindings or the ``highspy``
+    package: the same classes): the dense matrix column-wise."""
+    A = np.asarray(A, dtype=float)
+    m, n = A.shape
+    inf = module.kHighsInf
+    lp = module.HighsLp()
+    lp.num_col_ = n
+    lp.num_row_ = m
+    lp.a_matrix_.num_col_ = n
+    lp.a_matrix_.num_row_ = m
+    lp.a_matrix_.format_ = module.MatrixFormat.kColwise
+    lp.a_matrix_.start_ = np.arange(0, m * n + 1, m, dtype=np.int32)
+    lp.a_matrix_.index_ = np.tile(np.arange(m, dtype=np.int32), n)
+    lp.a_matrix_.value_ = np.ascontiguousarray(A.T).ravel()
+    lp.col_cost_ = np.asarray(cost, dtype=float)
+    lp.col_lower_ = np.where(np.isfinite(lower), lower, -inf)
+    lp.col_upper_ = np.where(np.isfinite(upper), upper, inf)
+    lp.row_lower_ = np.full(m, -inf)
+    lp.row_upper_ = np.asarray(r, dtype=float)
+    return lp
+
+
 def _linprog(q, M, r, bounds=None):
     """Raw HiGHS call: ``max q^T y`` s.t. ``M y <= r`` (free variables unless ``bounds``).
 
@@ -163,20 +187,7 @@ def _linprog(q, M, r, bounds=None):
     h.setOptionValue("output_flag", False)
     h.setOptionValue("primal_feasibility_tolerance", LP_FEASIBILITY)
     h.setOptionValue("dual_feasibility_tolerance", LP_FEASIBILITY)
-    lp = _highs.HighsLp()
-    lp.num_col_ = n
-    lp.num_row_ = m
-    lp.a_matrix_.num_col_ = n
-    lp.a_matrix_.num_row_ = m
-    lp.a_matrix_.format_ = _highs.MatrixFormat.kColwise
-    lp.a_matrix_.start_ = np.arange(0, m * n + 1, m, dtype=np.int32)
-    lp.a_matrix_.index_ = np.tile(np.arange(m, dtype=np.int32), n)
-    lp.a_matrix_.value_ = np.ascontiguousarray(M.T).ravel()
-    lp.col_cost_ = -q
-    lp.col_lower_ = lower
-    lp.col_upper_ = upper
-    lp.row_lower_ = np.full(m, -inf)
-    lp.row_upper_ = r
+    lp = dense_lp(_highs, M, r, -q, lower, upper)
     if h.passModel(lp) == _highs.HighsStatus.kError:
         raise SolverError("HiGHS rejected the LP (model error)")
     S = _highs.HighsModelStatus
