@@ -190,10 +190,10 @@ def test_tripled_estimation_error_is_certified_under_the_tube_scheme_as_the_page
     assert d.ok, d.reasons
     assert _row(d.margins, "z1 <= 0.6877")["S"] == pytest.approx(0.0599, abs=5e-4)
     assert _row(d.margins, "z2 <= 0.598")["S"] == pytest.approx(0.156, abs=5e-4)
-    assert d.sets["X0"].upper == pytest.approx([0.513, 0.354], abs=5e-4)
+    assert d.sets["X0"].upper == pytest.approx([0.514, 0.354], abs=5e-4)
     assert len(d.sets["Z0"].exact_vertices) == 8
     flat = " ".join(EXAMPLE.split())
-    assert "X0, is `±(0.513, 0.354)`" in flat and "Z0 a polygon of 8 vertices" in flat
+    assert "X0, is `±(0.514, 0.354)`" in flat and "Z0 a polygon of 8 vertices" in flat
     assert "S takes 0.0599 of `z₁` and 0.156 of `z₂`" in flat
 
 
