@@ -214,10 +214,17 @@ def test_best_region_returns_the_seed_with_the_larger_certified_region():
         return designs[tuple(half)]
     got = zsearch.best_region(searched, _Plant(), redesign)
     assert got is designs[(0.3, 0.3)]
-    assert asked == [(0.4, 0.4), (0.3, 0.3)]                 # best screened first; -inf never designed
+    assert asked == [(0.4, 0.4), (0.3, 0.3)]                 # best screened first, at most two
     assert got.info["z_search"]["region_choice"] == "plant file"
     assert [t["volume_z"] for t in got.info["z_search"]["region_comparison"]] == [1.0, -1.0, 2.0]
     tie = {(0.3, 0.3): _Stub([0.3, 0.3], 1.0), (0.4, 0.4): _Stub([0.4, 0.4], 1.0)}
     assert zsearch.best_region(searched, _Plant(), lambda h: tie[tuple(h)]) is searched
+    # a seed the search's admission rejected (score -inf) is designed too when the search's
+    # own design is refused: the full design decides (the plant file's Z at E = 1° on the
+    # manipulator: Ω ⊕ Δ leaves X while the one-period tube from Ω stays inside)
+    refused = _Stub([0.2, 0.2], 0.0, ok=False, zinfo={"seeds": [dict(seeds[2], source="plant file")]})
+    rescued = _Stub([0.5, 0.5], 3.0)
+    got = zsearch.best_region(refused, _Plant(), lambda h: rescued)
+    assert got is rescued and got.info["z_search"]["region_choice"] == "plant file"
     paper = type("P", (), {"scheme": "paper", "sets": {}})()
     assert zsearch.best_region(searched, paper, redesign) is searched

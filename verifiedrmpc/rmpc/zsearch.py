@@ -276,9 +276,10 @@ def best_region(d, plant, redesign):
     The Z search screens candidates by the box X0 their float screening admits
     (:func:`.offline.screen_candidate`); under the tube scheme the certificate's start is the region
     ``{x ∈ X : T(x) ∈ Z0}``, which does not grow with the box (a wider Z can give a smaller box
-    and a larger region).  So when Z was searched, the seeds that screened with a finite score
-    (the plant file's Z, the caller's candidates; at most :data:`REGION_FINALISTS`, best first)
-    are designed too (``redesign(half_widths)``, a full design with that Z), and the design
+    and a larger region), and the search's admission of a candidate (``Ω ⊕ Δ ⊆ X``, a sufficient
+    condition) can reject a seed whose full design passes (its one-period tube from Ω lies in X).
+    So when Z was searched, the seeds (the plant file's Z, the caller's candidates; at most
+    :data:`REGION_FINALISTS`, best screened first, rejected ones last) are designed too (``redesign(half_widths)``, a full design with that Z), and the design
     whose certified region has the largest volume of Z0 (in z, from its exact vertices) is
     returned — a design that passes beats one refused, ties keep the searched one.  Every
     design compared is a full, verified design: the comparison only chooses.
@@ -287,8 +288,8 @@ def best_region(d, plant, redesign):
     if plant.scheme != "tube" or not isinstance(zinfo, dict) or "X0" in plant.sets:
         return d
     chosen = [float(v) for v in d.sets["Z"].upper] if d.sets.get("Z") is not None else None
-    seeds = sorted((s for s in zinfo.get("seeds", ()) if s.get("half_widths") and np.isfinite(s.get("score", -np.inf))
-                    and s["half_widths"] != chosen), key=lambda s: -s["score"])[:REGION_FINALISTS]
+    seeds = sorted((s for s in zinfo.get("seeds", ()) if s.get("half_widths") and s["half_widths"] != chosen),
+                   key=lambda s: -s.get("score", -np.inf))[:REGION_FINALISTS]
     if not seeds:
         return d
 
