@@ -140,8 +140,12 @@ def test_no_admissible_candidate_refuses_with_the_last_reason(monkeypatch):
     d = offline.design(vr.load_plant("example2d"))
     assert d.status == "refused"
     assert any(r.startswith("no admissible box Z was found") and "DomainError: sqrt(x)" in r for r in d.reasons)
+    # with a seed the search still admits nothing (its own check raises), and says why; the
+    # seed's full design (which does not go through the search's check) then decides
     d = offline.design(vr.load_plant("example2d"), z_candidates=[EXAMPLE2D_SEED])
-    assert any("no candidate Z that is admissible" in r and "DomainError: sqrt(x)" in r for r in d.reasons), d.reasons
+    zs = d.info["z_search"]
+    assert "no candidate Z that is admissible" in zs["reason"] and "DomainError: sqrt(x)" in zs["reason"], zs
+    assert d.ok and zs["region_choice"] == "z_candidates[0]", (d.reasons, zs.get("region_comparison"))
 
 
 TWO_TANK = '''
