@@ -203,7 +203,7 @@ def test_a_horizon_other_than_the_plant_files_is_refuted_even_with_plans_to_matc
 
 
 @pytest.mark.parametrize("old, new, key", [("N = 20", "N = 21", "controller.N"),
-                                           ("K = [[-34.17860697555895", "K = [[-34.2", "controller.K")])
+                                           ("K = [[-35.7121421540009", "K = [[-35.8", "controller.K")])
 def test_a_plant_file_edited_with_its_hash_updated_is_refuted(manipulator, tmp_path, old, new, key):
     from verifiedrmpc.plant import load_plant
     text = load_plant("manipulator").text
