@@ -63,7 +63,9 @@ def _region(ctx, X0):
     hull, why = preimage_hull(ctx.model, region_box(got), search, closed_form=closed_form_ok(ctx, search))
     if hull is None:
         return claim(ID, "inconclusive", "rigorous", f"the preimage of Z0's box hull is not enclosed: {why}")
-    if np.any(np.asarray(hull.lower) < np.asarray(reach[0])) or np.any(np.asarray(hull.upper) > np.asarray(reach[1])):
+    lo, hi = np.asarray(hull.lower), np.asarray(hull.upper)
+    inside = np.all(lo >= np.asarray(reach[0])) and np.all(hi <= np.asarray(reach[1]))
+    if not inside:                                     # fails on NaN too
         return claim(ID, "inconclusive", "rigorous", "the preimage of Z0's box hull is not proven inside X0_reach")
     return claim(ID, "pass", "rigorous", f"Z0 = {{z : A z <= b}} has exactly the {len(got)} stored vertices (rational "
                                          "enumeration), all inside Z; X0 lies in X with T(X0) ⊆ Z0; {x ∈ X : T(x) ∈ Z0} "

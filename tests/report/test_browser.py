@@ -23,7 +23,7 @@ def _browser_or_skip():
         why = "no Chromium (Debian package chromium)" if CHROMIUM is None else "no playwright (test extra)"
         if os.environ.get("CI", "").lower() == "true":
             pytest.fail(f"CI requires the browser test: {why}")
-        pytest.skip(f"browser test skipped: {why} is installed; install it to run this test")
+        pytest.skip(f"browser test skipped: {why}; install it to run this test")
 
 
 def _has_playwright():

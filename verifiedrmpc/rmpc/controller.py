@@ -38,6 +38,7 @@ import time
 from dataclasses import dataclass, field
 
 import numpy as np
+import scipy.optimize
 
 from ..errors import DimensionError, ReachError, VerifiedRMPCError
 from ..reach.boxes import box_add, box_hull, box_intersect
@@ -182,6 +183,8 @@ class Controller:
         if plans and "box" in plans[0]:
             self.region_points = np.array([0.5 * (np.asarray(p["box"][0]) + np.asarray(p["box"][1])) for p in plans])
             self.region_plans = np.array([p["plan"] for p in plans], dtype=float)
+            # the k = 0 fallback's LP rows: the points and the weights' sum (fixed by the design)
+            self._region_A_eq = np.vstack([self.region_points.T, np.ones((1, len(plans)))])
         self.vertex_plans = {} if self.region_points is not None else {
             tuple(p["vertex"]): np.asarray(p["plan"], dtype=float) for p in plans}
         init = c.get("initial_input_boxes") or {}
@@ -374,12 +377,10 @@ class Controller:
     def _region_combination(self, z_hat):
         """A convex combination of the start region's verified plans whose points combine to ẑ
         (weights by an LP; None when ẑ is not in their hull).  Only a proposal: it is checked."""
-        import scipy.optimize
-        P = self.region_points
-        k = len(P)
-        A_eq = np.vstack([P.T, np.ones((1, k))])
+        k = len(self.region_points)
         b_eq = np.concatenate([np.asarray(z_hat, dtype=float), [1.0]])
-        res = scipy.optimize.linprog(np.zeros(k), A_eq=A_eq, b_eq=b_eq, bounds=[(0.0, None)] * k, method="highs")
+        res = scipy.optimize.linprog(np.zeros(k), A_eq=self._region_A_eq, b_eq=b_eq, bounds=(0.0, None),
+                                     method="highs")
         if res.status != 0:
             return None
         w = np.clip(res.x, 0.0, None)

@@ -34,6 +34,7 @@ The certified region is ``𝒳0 = {x ∈ X : T(x) ∈ Z0}``; membership is :func
 """
 
 import itertools
+import functools
 import math
 from fractions import Fraction
 
@@ -263,8 +264,9 @@ class Region:
         self.X0_reach = X0_reach
         self.boxes = boxes                  # the initial input boxes the plans were checked with
 
-    @property
+    @functools.cached_property
     def volume(self):
+        """Float volume of Z0 (its vertices are fixed once the region is built)."""
         return polytope_volume([[float(v) for v in w] for w in self.vertices])
 
     def to_json(self):
@@ -619,7 +621,7 @@ def region_initial_feasibility(problem, Z0, plans, P_b, E_tilde, r_bar):
     A, b = np.asarray(Z0.A, dtype=float), np.asarray(Z0.b, dtype=float)
     c = np.asarray(P_b, dtype=float)
     e = error_offsets(A, E_tilde, r_bar)
-    if c.shape != b.shape or np.any(c < rigor.add_up(b, e)):
+    if c.shape != b.shape or not np.all(c >= rigor.add_up(b, e)):      # fails on NaN too
         return "inconclusive", "P's offsets are not proven to contain Z0 ⊕ Ẽ_max ⊕ [−r̄, r̄]", None
     boxes = [(np.asarray(p["box"][0], dtype=float), np.asarray(p["box"][1], dtype=float)) for p in plans]
     worst = np.inf
